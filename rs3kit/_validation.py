@@ -15,6 +15,7 @@ from rs3kit.exceptions import ShapeError
 
 __all__ = [
     "as_array",
+    "check_covariance",
     "check_finite",
     "check_no_nan",
     "check_positive_int",
@@ -280,3 +281,49 @@ def check_time_steps(time_steps: int | None, dim: int) -> int | None:
         message = f"time_steps={time_steps} must divide the dimension {dim}"
         raise ValueError(message)
     return time_steps
+
+
+def check_covariance(value: ArrayLike, size: int, name: str) -> FloatArray:
+    """Check a covariance: variances ``(size,)`` or a matrix ``(size, size)``.
+
+    Parameters
+    ----------
+    value : array_like of shape (size,) or (size, size)
+        Diagonal variances, or a symmetric positive semi-definite matrix.
+    size : int
+        The dimension.
+    name : str
+        The argument's name, used in error messages.
+
+    Returns
+    -------
+    ndarray of shape (size, size)
+        The covariance matrix (a new array).
+
+    Raises
+    ------
+    ShapeError
+        If the shape is neither ``(size,)`` nor ``(size, size)``.
+    ValueError
+        If an entry is not finite, the matrix is not symmetric, or it has a
+        negative eigenvalue (beyond round-off).
+    """
+    array = np.asarray(value, dtype=np.float64)
+    if array.shape == (size,):
+        check_finite(array, name)
+        if (array < 0).any():
+            message = f"{name} must have non-negative variances, got {array.tolist()}"
+            raise ValueError(message)
+        return np.diag(array)
+    if array.shape != (size, size):
+        message = f"{name} must have shape ({size},) or ({size}, {size}), got {array.shape}"
+        raise ShapeError(message)
+    check_finite(array, name)
+    scale = float(np.abs(array).max()) if size else 0.0
+    if not np.allclose(array, array.T, rtol=0.0, atol=1e-12 * max(scale, 1.0)):
+        message = f"{name} must be symmetric"
+        raise ValueError(message)
+    if size and np.linalg.eigvalsh(array).min() < -1e-10 * max(scale, 1e-300):
+        message = f"{name} must be positive semi-definite"
+        raise ValueError(message)
+    return np.array(array, dtype=np.float64)

@@ -2,7 +2,13 @@
 
 from __future__ import annotations
 
-__all__ = ["CompilationError", "FallbackWarning", "ShapeError", "StepSizeWarning"]
+__all__ = [
+    "CompilationError",
+    "DegeneracyWarning",
+    "FallbackWarning",
+    "ShapeError",
+    "StepSizeWarning",
+]
 
 
 class ShapeError(ValueError):
@@ -39,4 +45,14 @@ class FallbackWarning(UserWarning):
     Issued once per process when ``backend="auto"`` cannot build the compiled
     kernel. The numpy backend evaluates the same instruction list and agrees
     with the compiled kernel to ``rtol=1e-9``.
+    """
+
+
+class DegeneracyWarning(UserWarning):
+    """A particle filter degenerated and recovered.
+
+    Issued when every particle lost its weight (the filter restarts from its
+    prior) or when a measurement lies so far outside the particle cloud that
+    every weight would underflow (the update continues in log space). Either
+    way the belief stays finite; the filter may have lost track of the state.
     """

@@ -21,6 +21,7 @@ MODULES = [
     "rs3kit.policies",
     "rs3kit.mpc",
     "rs3kit.scenarios",
+    "rs3kit.estimation",
     "rs3kit.sim",
     "rs3kit.experiments",
     "rs3kit.plotting",

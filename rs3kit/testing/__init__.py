@@ -15,9 +15,11 @@ from rs3kit.testing.contracts import (
     check_shape_function,
 )
 from rs3kit.testing.dynamics import check_dynamics
+from rs3kit.testing.estimation import check_estimator
 
 __all__ = [
     "check_dynamics",
+    "check_estimator",
     "check_risk_measure",
     "check_sampling_distribution",
     "check_shape_function",
