@@ -13,6 +13,9 @@ from pathlib import Path
 from typing import NoReturn
 
 from rs3kit import __version__
+from rs3kit.experiments.belief import BELIEF_SETUPS
+
+BELIEF_NAMES = tuple(BELIEF_SETUPS)
 
 __all__ = ["main"]
 
@@ -103,18 +106,25 @@ def _parser() -> argparse.ArgumentParser:
         description=(
             "table1: RS3 (CVaR 0.9) and the risk-neutral MPPI baseline (same budget, "
             "same seeds) on every setting of the paper's Table 1, next to the paper's "
-            "RS3 and SDPG rows."
+            "RS3 and SDPG rows. belief NAME: RS3 on a particle filter's belief, with and "
+            "without estimation; NAME is one of " + ", ".join(BELIEF_NAMES) + " or all."
         ),
     )
-    reproduce.add_argument("experiment", choices=("table1",))
+    reproduce.add_argument("experiment", choices=("table1", "belief"))
+    reproduce.add_argument("name", nargs="?", default=None, help="the belief experiment")
     reproduce.add_argument(
-        "--quick", action="store_true", help="10 episodes per setting instead of 50"
+        "--quick",
+        action="store_true",
+        help="table1: 10 episodes per setting instead of 50; belief: 2 instead of 5",
     )
     reproduce.add_argument(
         "--episodes", type=_positive_int, default=None, help="episodes per setting"
     )
     reproduce.add_argument(
-        "--seed", type=_seed, default=1000, help="first episode seed (default 1000)"
+        "--seed",
+        type=_seed,
+        default=None,
+        help="first episode seed (default 1000 for table1, 2000 for belief)",
     )
     reproduce.add_argument("--out", type=Path, default=Path("rs3kit-output"), help="output folder")
     demo = commands.add_parser(
@@ -197,16 +207,74 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _reproduce_belief(args: argparse.Namespace) -> int:
+    """The ``reproduce belief NAME`` command."""
+    from rs3kit.experiments.belief import run_belief, write_runs
+    from rs3kit.plotting import plot_belief, plot_trajectories
+
+    names = list(BELIEF_SETUPS) if args.name == "all" else [args.name]
+    episodes = args.episodes or (2 if args.quick else 5)
+    seed = 2000 if args.seed is None else args.seed
+    _prepare(args.out)
+    print(f"RS3 (CVaR 0.9) on a particle filter's belief: {episodes} episodes, seeds from {seed}")
+    print(
+        f"{'experiment':<22}{'estimation':>11}{'mean':>9}{'CVaR 0.9':>10}{'final err':>10}"
+        f"{'estimate':>10}{'wall s':>8}"
+    )
+    for name in names:
+        setup = BELIEF_SETUPS[name]
+        folder = args.out / name
+        folder.mkdir(parents=True, exist_ok=True)
+        runs = []
+        for estimate in (True, False):
+            run, trajectories = run_belief(
+                setup, episodes, estimate=estimate, seed=seed, progress=sys.stderr.isatty()
+            )
+            runs.append(run)
+            label = "with" if estimate else "without"
+            estimates = run.parameter_estimate
+            shown = float(estimates[:, 0].mean()) if estimates.size else math.nan
+            print(
+                f"{name:<22}{label:>11}{run.mean:9.1f}{run.cvar:10.1f}"
+                f"{run.final_error.mean():10.3f}{shown:10.3f}{run.wall_time_s:8.1f}"
+            )
+            model = setup.model()
+            for index, trajectory in enumerate(trajectories):
+                trajectory.save(folder / f"{label}_{index:03d}.npz")
+            plot_trajectories(
+                trajectories,
+                folder / f"trajectories_{label}.png",
+                state_names=model.state_names,
+                control_names=model.control_names,
+                dt=model.dt,
+            )
+            estimated = list(setup.prior) if estimate and setup.case == "parameter" else []
+            plot_belief(
+                trajectories[0],
+                folder / f"belief_{label}.png",
+                names=[*model.state_names, *estimated],
+                dt=model.dt,
+                true_parameters=[setup.true_parameters[n] for n in estimated],
+            )
+        write_runs(runs, folder / "results.json")
+    print(f"wrote {args.out}")
+    return 0
+
+
 def _reproduce(args: argparse.Namespace) -> int:
     """The ``reproduce`` command."""
     from dataclasses import asdict as as_dict
+
+    if args.experiment == "belief":
+        return _reproduce_belief(args)
 
     from rs3kit.experiments import format_table1, reproduce_table1
 
     episodes = args.episodes or (10 if args.quick else 50)
     _prepare(args.out)
     start = time.perf_counter()
-    rows = reproduce_table1(episodes=episodes, seed=args.seed, progress=sys.stderr.isatty())
+    seed = 1000 if args.seed is None else args.seed
+    rows = reproduce_table1(episodes=episodes, seed=seed, progress=sys.stderr.isatty())
     print(f"Table 1: episode costs over {episodes} seeded episodes per setting (noise std s)")
     print(format_table1(rows))
     print(f"wall time {time.perf_counter() - start:.0f} s")
@@ -244,10 +312,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     int
         The exit status.
     """
-    args = _parser().parse_args(argv)
+    parser = _parser()
+    args = parser.parse_args(argv)
     if args.command == "run":
         return _run(args)
     if args.command == "reproduce":
+        if args.experiment == "belief" and args.name not in (*BELIEF_NAMES, "all"):
+            parser.error(
+                f"reproduce belief needs NAME, one of {', '.join(BELIEF_NAMES)} or all "
+                f"(got {args.name!r})"
+            )
+        if args.experiment == "table1" and args.name is not None:
+            parser.error(f"reproduce table1 takes no NAME (got {args.name!r})")
         return _reproduce(args)
     return _demo(args)
 

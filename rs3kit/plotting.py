@@ -10,7 +10,7 @@ from numpy.typing import ArrayLike
 
 from rs3kit.sim import Trajectory
 
-__all__ = ["plot_cost_histogram", "plot_risk_measures", "plot_trajectories"]
+__all__ = ["plot_belief", "plot_cost_histogram", "plot_risk_measures", "plot_trajectories"]
 
 
 def _pyplot():  # noqa: ANN202 (matplotlib's module)
@@ -63,6 +63,78 @@ def plot_trajectories(
             )
     for axis, name in zip(axes, names, strict=True):
         axis.set_ylabel(name)
+    axes[-1].set_xlabel("time [s]")
+    figure.tight_layout()
+    target = Path(path)
+    figure.savefig(target, dpi=110)
+    plt.close(figure)
+    return target
+
+
+def plot_belief(
+    trajectory: Trajectory,
+    path: str | Path,
+    *,
+    names: Sequence[str],
+    dt: float,
+    true_parameters: ArrayLike | None = None,
+) -> Path:
+    """Plot an estimator's posterior mean with +-3 sigma bands against the ground truth.
+
+    One panel per entry of the augmented state ``y = [x, phi]``: the true
+    state (solid), the belief's mean (dotted) and its ``+-3 sigma`` band;
+    for an estimated parameter, the true value as a horizontal line (the
+    parameter estimate over time).
+
+    Parameters
+    ----------
+    trajectory : Trajectory
+        An episode run with an estimator (``belief_mean`` and ``belief_std``
+        recorded).
+    path : str or pathlib.Path
+        The PNG to write.
+    names : sequence of str
+        Names of the ``d`` entries (states, then estimated parameters).
+    dt : float
+        The time step.
+    true_parameters : array_like of shape (d - nx,), optional
+        The true values of the estimated parameters.
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+
+    Raises
+    ------
+    ValueError
+        If the trajectory has no belief record or ``names`` has the wrong
+        length.
+    """
+    if trajectory.belief_mean is None or trajectory.belief_std is None:
+        message = "the trajectory has no belief: simulate it with an estimator"
+        raise ValueError(message)
+    mean, std = trajectory.belief_mean, trajectory.belief_std
+    d, nx = mean.shape[1], trajectory.states.shape[1]
+    if len(names) != d:
+        message = f"names has {len(names)} entries, the belief {d}"
+        raise ValueError(message)
+    truth = np.zeros(0) if true_parameters is None else np.asarray(true_parameters, float)
+    plt = _pyplot()
+    figure, axes = plt.subplots(d, 1, figsize=(7, 1.8 * d), sharex=True)
+    axes = np.atleast_1d(axes)
+    time = dt * np.arange(mean.shape[0])
+    for i, axis in enumerate(axes):
+        axis.fill_between(
+            time, mean[:, i] - 3 * std[:, i], mean[:, i] + 3 * std[:, i], color="C0", alpha=0.25
+        )
+        axis.plot(time, mean[:, i], ":", color="C0", label="posterior mean")
+        if i < nx:
+            axis.plot(time, trajectory.states[:, i], color="k", lw=1.0, label="truth")
+        elif i - nx < truth.shape[0]:
+            axis.axhline(truth[i - nx], color="k", lw=1.0, label="truth")
+        axis.set_ylabel(names[i])
+    axes[0].legend(loc="upper right", fontsize="small")
     axes[-1].set_xlabel("time [s]")
     figure.tight_layout()
     target = Path(path)

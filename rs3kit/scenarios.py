@@ -9,8 +9,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rs3kit._validation import as_array, check_finite, check_positive_int
+from rs3kit.estimation.base import Estimator
 
-__all__ = ["ControlNoise", "ScenarioSource", "Scenarios"]
+__all__ = ["BeliefScenarios", "ControlNoise", "ScenarioSource", "Scenarios"]
 
 FloatArray = NDArray[np.float64]
 
@@ -79,6 +80,24 @@ class ScenarioSource(ABC):
         """
 
 
+def _check_std(std: ArrayLike) -> FloatArray:
+    array = as_array(std, "std", ndim=1, shape=(None,)).copy()
+    check_finite(array, "std")
+    if (array < 0).any():
+        message = "std must be non-negative"
+        raise ValueError(message)
+    return array
+
+
+def _noise(
+    std: FloatArray, m: int, horizon: int, rng: np.random.Generator, n_candidates: int | None
+) -> FloatArray:
+    """Gaussian control noise ``(M, T, nu)``, or ``(N, M, T, nu)`` per candidate."""
+    horizon = check_positive_int(horizon, "horizon")
+    lead = (m,) if n_candidates is None else (check_positive_int(n_candidates, "n_candidates"), m)
+    return rng.standard_normal((*lead, horizon, std.shape[0])) * std
+
+
 class ControlNoise(ScenarioSource):
     """The state is known; the applied control gets Gaussian noise ``N(0, std^2)``.
 
@@ -98,11 +117,7 @@ class ControlNoise(ScenarioSource):
     """
 
     def __init__(self, std: ArrayLike, params: ArrayLike) -> None:
-        self.std = as_array(std, "std", ndim=1, shape=(None,)).copy()
-        check_finite(self.std, "std")
-        if (self.std < 0).any():
-            message = "std must be non-negative"
-            raise ValueError(message)
+        self.std = _check_std(std)
         self.params = as_array(params, "params", ndim=1, shape=(None,), min_size=0).copy()
         check_finite(self.params, "params")
 
@@ -136,14 +151,81 @@ class ControlNoise(ScenarioSource):
             ``x0`` the state repeated, ``params`` the given ones, Gaussian noise.
         """
         m = check_positive_int(n_scenarios, "n_scenarios")
-        horizon = check_positive_int(horizon, "horizon")
         state = as_array(state, "state", ndim=1, shape=(None,))
-        lead = (
-            (m,) if n_candidates is None else (check_positive_int(n_candidates, "n_candidates"), m)
-        )
-        noise = rng.standard_normal((*lead, horizon, self.std.shape[0])) * self.std
+        noise = _noise(self.std, m, horizon, rng, n_candidates)
         return Scenarios(
             x0=np.broadcast_to(state, (m, state.shape[0])),
             params=np.broadcast_to(self.params, (m, self.params.shape[0])),
             noise=noise,
+        )
+
+
+class BeliefScenarios(ScenarioSource):
+    """Scenarios from an estimator's current belief: the paper's adaptive loop.
+
+    Every call draws ``M`` initial states and parameter vectors from
+    ``estimator.belief`` (particles by their weights, or the Gaussian), so
+    the controller optimises the risk under what the filter currently
+    believes; the control noise is Gaussian as in :class:`ControlNoise`.
+
+    Parameters
+    ----------
+    estimator : Estimator
+        The filter; its belief is read at every call (after the latest
+        ``update``).
+    std : array_like of shape (nu,)
+        Standard deviation of the additive control noise (zeros for none).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rs3kit.estimation import StateFeedback
+    >>> estimator = StateFeedback(2, 1, [10.0, 1.0, 1.0], covariance=[0.1, 0.1])
+    >>> rng = np.random.default_rng(0)
+    >>> estimator.reset(rng=rng)
+    >>> estimator.update([np.pi, 0.0], rng=rng)
+    >>> BeliefScenarios(estimator, [1.0]).sample(np.zeros(2), 8, 5, rng=rng).x0.shape
+    (8, 2)
+    """
+
+    def __init__(self, estimator: Estimator, std: ArrayLike) -> None:
+        if not isinstance(estimator, Estimator):
+            message = f"estimator must be an Estimator, got {type(estimator).__name__}"
+            raise TypeError(message)
+        self.estimator = estimator
+        self.std = _check_std(std)
+
+    def sample(
+        self,
+        state: FloatArray,
+        n_scenarios: int,
+        horizon: int,
+        *,
+        rng: np.random.Generator,
+        n_candidates: int | None = None,
+    ) -> Scenarios:
+        """Draw scenarios from the belief (see :class:`ScenarioSource`).
+
+        Parameters
+        ----------
+        state : ndarray of shape (nx,)
+            The current state estimate (unused: the belief says more).
+        n_scenarios : int
+            ``M``.
+        horizon : int
+            ``T``.
+        rng : numpy.random.Generator
+            The source of randomness.
+        n_candidates : int, optional
+            ``N`` for independent noise per candidate.
+
+        Returns
+        -------
+        Scenarios
+            Initial states and parameters from the belief, Gaussian noise.
+        """
+        m = check_positive_int(n_scenarios, "n_scenarios")
+        x0, params = self.estimator.belief.sample(m, rng=rng)
+        return Scenarios(
+            x0=x0, params=params, noise=_noise(self.std, m, horizon, rng, n_candidates)
         )

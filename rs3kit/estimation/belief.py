@@ -258,12 +258,15 @@ class Belief:
         -------
         ndarray of shape (n, d)
             Particles drawn by their weights, or Gaussian draws; clipped to
-            the bounds.
+            the bounds. A Gaussian with zero covariance returns its mean and
+            leaves ``rng`` untouched.
         """
         n = check_positive_int(n, "n")
         if self.particles is not None and self.weights is not None:
             index = rng.choice(self.particles.shape[0], size=n, p=self.weights)
             y = self.particles[index]
+        elif not self.covariance.any():
+            y = np.repeat(self.mean[None], n, axis=0)  # a point mass draws nothing
         else:
             y = self.mean + rng.standard_normal((n, self.dim)) @ _matrix_sqrt(self.covariance).T
         return self.clip(y)

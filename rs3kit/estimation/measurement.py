@@ -89,10 +89,14 @@ class MeasurementModel(ABC):
         Returns
         -------
         ndarray of shape (nz,)
-            ``h(x) + v``.
+            ``h(x) + v`` (a perfect sensor, ``R = 0``, leaves ``rng``
+            untouched).
         """
         state = as_array(x, "x", ndim=1, shape=(self.nx,))
-        return self.predict(state[None])[0] + self._sqrt @ rng.standard_normal(self.nz)
+        clean = self.predict(state[None])[0]
+        if not self.covariance.any():
+            return clean  # a perfect sensor draws nothing
+        return clean + self._sqrt @ rng.standard_normal(self.nz)
 
     def validate(self, z: ArrayLike) -> FloatArray:
         """Check a measurement.

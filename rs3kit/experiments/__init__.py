@@ -1,5 +1,20 @@
-"""The paper's experiments as declarative settings, runners and reports."""
+"""The paper's experiments as declarative settings, runners and reports.
 
+:mod:`~rs3kit.experiments.comparison` and :mod:`~rs3kit.experiments.table1`
+hold the comparison of Table 1; :mod:`~rs3kit.experiments.belief` the
+belief-space experiments (RS3 on a particle filter's belief).
+"""
+
+from rs3kit.experiments.belief import (
+    BELIEF_SETUPS,
+    BeliefRun,
+    BeliefSetup,
+    belief_streams,
+    make_belief_loop,
+    run_belief,
+    run_belief_episode,
+    write_runs,
+)
 from rs3kit.experiments.comparison import (
     PAPER_TABLE1,
     RISKS,
@@ -14,17 +29,25 @@ from rs3kit.experiments.comparison import (
 from rs3kit.experiments.table1 import SETTINGS, Table1Row, format_table1, reproduce_table1
 
 __all__ = [
+    "BELIEF_SETUPS",
     "PAPER_TABLE1",
     "RISKS",
     "SETTINGS",
+    "BeliefRun",
+    "BeliefSetup",
     "ComparisonSetup",
     "Table1Row",
+    "belief_streams",
     "cartpole_setup",
     "format_table1",
+    "make_belief_loop",
     "make_controller",
     "make_model",
     "pendulum_setup",
     "reproduce_table1",
+    "run_belief",
+    "run_belief_episode",
     "run_episode",
     "run_setup",
+    "write_runs",
 ]

@@ -127,7 +127,11 @@ def pendulum_setup(noise: float = 1.0) -> ComparisonSetup:
     ``Q = diag(3, 0.01)``, ``R = 0.01``, 100 steps; the controller plans 10
     steps ahead with ``N = 256`` candidates on ``M = 8`` noise scenarios,
     ``K = 4`` iterations per step (40 at the first), ``tau = 1``, unit steps,
-    Polyak averaging of the later half, ``kappa = 1``, variance 4.
+    Polyak averaging of the later half, ``kappa = 1``, variance 4. Above
+    ``s = 2`` it plans 6 steps ahead with ``N = 128``, ``M = 16`` (the same
+    budget): open-loop plans scored under strong noise lose value with the
+    horizon (at ``s = 3``, CVaR 219.8 with the first setting and 209.0 with
+    the second, 50 tuning episodes; at ``s <= 2`` the two tie).
 
     Parameters
     ----------
@@ -139,6 +143,7 @@ def pendulum_setup(noise: float = 1.0) -> ComparisonSetup:
     ComparisonSetup
         The setting.
     """
+    budget = {"iterations": 4, "first_iterations": 40}
     return ComparisonSetup(
         system="pendulum",
         noise=noise,
@@ -147,9 +152,9 @@ def pendulum_setup(noise: float = 1.0) -> ComparisonSetup:
         q=(3.0, 0.01),
         r=(0.01,),
         angles=(0,),
-        controller=RS3Config(
-            horizon=10, n_samples=256, n_scenarios=8, iterations=4, first_iterations=40
-        ),
+        controller=RS3Config(horizon=10, n_samples=256, n_scenarios=8, **budget)
+        if noise <= 2.0
+        else RS3Config(horizon=6, n_samples=128, n_scenarios=16, **budget),
         sampling_variance=4.0,
         kappa=1.0,
     )

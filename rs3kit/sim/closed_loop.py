@@ -15,6 +15,8 @@ from rs3kit._validation import as_array, check_finite, check_positive_int
 from rs3kit.compile import compile_cost
 from rs3kit.costs.base import Cost
 from rs3kit.dynamics.base import Dynamics
+from rs3kit.estimation.base import Estimator
+from rs3kit.estimation.measurement import MeasurementModel
 from rs3kit.risk import CVaR, VaR
 
 __all__ = ["Controller", "Evaluation", "Trajectory", "episode_streams", "evaluate", "simulate"]
@@ -95,6 +97,11 @@ class Trajectory:
         ``sum_k l(x_k, u_k) + g(x_K)``.
     solve_times : ndarray of shape (K,)
         Wall time of each control call, in seconds.
+    measurements : ndarray of shape (K + 1, nz) or None
+        With an estimator: the measurement of each state.
+    belief_mean, belief_std : ndarray of shape (K + 1, d) or None
+        With an estimator: the mean and marginal standard deviations of its
+        belief over ``y = [x, phi]`` after each measurement.
     """
 
     states: FloatArray
@@ -103,6 +110,9 @@ class Trajectory:
     terminal_cost: float
     total_cost: float
     solve_times: FloatArray
+    measurements: FloatArray | None = None
+    belief_mean: FloatArray | None = None
+    belief_std: FloatArray | None = None
 
     def save(self, path: str | Path) -> None:
         """Write the trajectory to a ``.npz`` file.
@@ -112,7 +122,10 @@ class Trajectory:
         path : str or pathlib.Path
             The file.
         """
-        np.savez(Path(path), **{key: np.asarray(value) for key, value in asdict(self).items()})
+        arrays = {
+            key: np.asarray(value) for key, value in asdict(self).items() if value is not None
+        }
+        np.savez(Path(path), **arrays)
 
     @classmethod
     def load(cls, path: str | Path) -> Trajectory:
@@ -136,7 +149,11 @@ class Trajectory:
                 terminal_cost=float(data["terminal_cost"]),
                 total_cost=float(data["total_cost"]),
                 solve_times=data["solve_times"],
+                **{key: data[key] for key in _OPTIONAL if key in data.files},
             )
+
+
+_OPTIONAL = ("measurements", "belief_mean", "belief_std")
 
 
 def simulate(
@@ -150,8 +167,17 @@ def simulate(
     control_noise: ArrayLike | None = None,
     params: ArrayLike | None = None,
     seed: int | np.random.SeedSequence | None = None,
+    estimator: Estimator | None = None,
+    estimator_rng: np.random.Generator | None = None,
+    sensor: MeasurementModel | None = None,
 ) -> Trajectory:
     """Run a controller on a plant for ``steps`` steps.
+
+    Without an estimator the controller sees the true state. With one, the
+    loop is the paper's adaptive one: measure the state, update the
+    estimator, act on its belief (the controller's scenario source should be
+    a :class:`~rs3kit.scenarios.BeliefScenarios` of the same estimator),
+    apply the control to the plant, predict, measure again.
 
     Parameters
     ----------
@@ -178,11 +204,26 @@ def simulate(
         generator a copy of ``rng``, or the plant's noise would repeat the
         controller's exploration noise: derive both from one
         ``SeedSequence(seed).spawn(2)`` (as :func:`episode_streams` does).
+    estimator : Estimator, optional
+        The state (and parameter) estimator; it is reset first.
+    estimator_rng : numpy.random.Generator, optional
+        The estimator's randomness (required with an estimator; keep it
+        apart from ``rng`` and the controller's stream).
+    sensor : MeasurementModel, optional
+        The plant's real sensor, which draws the measurements from ``rng``
+        (the estimator's own model by default).
 
     Returns
     -------
     Trajectory
-        States, applied controls, costs and solve times.
+        States, applied controls, costs and solve times; with an estimator
+        also the measurements and the belief's mean and spread.
+
+    Raises
+    ------
+    ValueError
+        If an estimator comes without ``estimator_rng``, or the sensor does
+        not measure the plant's state.
     """
     steps = check_positive_int(steps, "steps")
     state = as_array(x0, "x0", ndim=1, shape=(plant.nx,)).copy()
@@ -198,14 +239,16 @@ def simulate(
         else as_array(params, "params", ndim=1, shape=(plant.n_params,), min_size=0)
     )
     evaluate_cost = compile_cost(cost, plant.nx, plant.nu)
+    tracker = None if estimator is None else _Tracker(plant, estimator, estimator_rng, sensor)
     controller.reset(seed)
     states = np.empty((steps + 1, plant.nx))
     controls = np.empty((steps, plant.nu))
     running = np.empty(steps)
     times = np.empty(steps)
     states[0] = state
+    estimate = state if tracker is None else tracker.start(state, rng)
     for k in range(steps):
-        control, info = controller.act(state)
+        control, info = controller.act(estimate)
         times[k] = getattr(info, "solve_time", np.nan)
         applied = np.clip(
             control + std * rng.standard_normal(plant.nu), plant.control_lower, plant.control_upper
@@ -214,6 +257,7 @@ def simulate(
         running[k] = evaluate_cost.running(state, applied)
         state = plant.step(state, applied, true_params)
         states[k + 1] = state
+        estimate = state if tracker is None else tracker.step(control, state, rng)
     terminal = evaluate_cost.terminal(state)
     return Trajectory(
         states=states,
@@ -222,7 +266,58 @@ def simulate(
         terminal_cost=terminal,
         total_cost=float(running.sum() + terminal),
         solve_times=times,
+        **({} if tracker is None else tracker.record()),
     )
+
+
+class _Tracker:
+    """The estimator's side of the closed loop: measure, update, predict, record."""
+
+    def __init__(
+        self,
+        plant: Dynamics,
+        estimator: Estimator,
+        rng: np.random.Generator | None,
+        sensor: MeasurementModel | None,
+    ) -> None:
+        if rng is None:
+            message = "an estimator needs its own estimator_rng"
+            raise ValueError(message)
+        self.sensor = estimator.measurement if sensor is None else sensor
+        if self.sensor.nx != plant.nx or estimator.nx != plant.nx:
+            message = f"the sensor and the estimator must measure the plant's {plant.nx} states"
+            raise ValueError(message)
+        self.estimator = estimator
+        self.rng = rng
+        self.measurements: list[FloatArray] = []
+        self.means: list[FloatArray] = []
+        self.stds: list[FloatArray] = []
+
+    def _observe(self, state: FloatArray, plant_rng: np.random.Generator) -> FloatArray:
+        z = self.sensor.sample(state, rng=plant_rng)
+        self.estimator.update(z, rng=self.rng)
+        belief = self.estimator.belief
+        self.measurements.append(z)
+        self.means.append(belief.mean)
+        self.stds.append(belief.std)
+        return belief.mean[: self.estimator.nx].copy()
+
+    def start(self, state: FloatArray, plant_rng: np.random.Generator) -> FloatArray:
+        self.estimator.reset(rng=self.rng)
+        return self._observe(state, plant_rng)
+
+    def step(
+        self, control: FloatArray, state: FloatArray, plant_rng: np.random.Generator
+    ) -> FloatArray:
+        self.estimator.predict(control, rng=self.rng)
+        return self._observe(state, plant_rng)
+
+    def record(self) -> dict[str, FloatArray]:
+        return {
+            "measurements": np.array(self.measurements),
+            "belief_mean": np.array(self.means),
+            "belief_std": np.array(self.stds),
+        }
 
 
 @dataclass(frozen=True)
