@@ -41,9 +41,15 @@ class MeasurementModel(ABC):
         self.covariance = check_covariance(covariance, self.nz, "covariance")
         self.covariance.setflags(write=False)
         try:
-            self._factor: FloatArray | None = np.linalg.cholesky(self.covariance)
+            factor = np.linalg.cholesky(self.covariance)
         except np.linalg.LinAlgError:
-            self._factor = None
+            self._whiten: FloatArray | None = None  # singular: no likelihood
+        else:
+            # Residuals r whiten as r @ inv(L).T; nz is small, so the inverse
+            # of the triangular factor is exact enough and far cheaper per
+            # call than a triangular solve.
+            self._whiten = solve_triangular(factor, np.eye(self.nz), lower=True)
+            self._log_norm = 2.0 * np.log(np.diag(factor)).sum() + self.nz * np.log(2.0 * np.pi)
         values, vectors = np.linalg.eigh(self.covariance)
         self._sqrt = vectors * np.sqrt(np.clip(values, 0.0, None))
 
@@ -142,14 +148,12 @@ class MeasurementModel(ABC):
         ValueError
             If ``R`` is singular, or ``z`` is not finite.
         """
-        if self._factor is None:
+        if self._whiten is None:
             message = "a noise-free sensor (singular covariance) has no likelihood"
             raise ValueError(message)
         measurement = self.validate(z)
-        residual = measurement - self.predict(x)
-        whitened = solve_triangular(self._factor, residual.T, lower=True)
-        log_det = 2.0 * np.log(np.diag(self._factor)).sum()
-        return -0.5 * (np.square(whitened).sum(axis=0) + log_det + self.nz * np.log(2.0 * np.pi))
+        whitened = (measurement - self.predict(x)) @ self._whiten.T
+        return -0.5 * (np.square(whitened).sum(axis=1) + self._log_norm)
 
 
 class LinearMeasurement(MeasurementModel):

@@ -166,7 +166,9 @@ def cartpole_setup(noise: float = 1.0) -> ComparisonSetup:
     Gymnasium's cart-pole (explicit Euler, ``tau = 0.02``), ``|u| <= 15``,
     start ``[0, 0, -pi, 0]``, ``Q = diag(0.01, 0.1, 1, 0.1)``, ``R = 0.001``,
     150 steps; horizon 40 steps, ``N = 256``, ``M = 8``, ``K = 4`` (40 at the
-    first), ``tau = 1``, ``kappa = 1``, variance 25.
+    first), ``tau = 1``, ``kappa = 1``, variance 9 (on 20 tuning episodes
+    per noise level, CVaR 299.5, 310.6, 342.2 against 304.1, 310.7, 345.5
+    with variance 25).
 
     Parameters
     ----------
@@ -189,7 +191,7 @@ def cartpole_setup(noise: float = 1.0) -> ComparisonSetup:
         controller=RS3Config(
             horizon=40, n_samples=256, n_scenarios=8, iterations=4, first_iterations=40
         ),
-        sampling_variance=25.0,
+        sampling_variance=9.0,
         kappa=1.0,
     )
 
