@@ -274,8 +274,7 @@ def _cartpole(case: str) -> BeliefSetup:
 
 
 _HOVER = 0.468 * 9.81
-# The appendix's artificial process noise of the quadcopter (12 states, drag).
-_QUADCOPTER_EST = (0.02,) * 3 + (0.03,) * 3 + (0.04,) * 6 + (0.001,)
+# The appendix's artificial process noise of the quadcopter without estimation.
 _QUADCOPTER_NO_EST = (0.05,) * 3 + (0.03, 0.03, 0.003) + (0.04,) * 6
 
 
@@ -293,9 +292,14 @@ def _quadcopter(case: str) -> BeliefSetup:
         ),
         "sampling_variance": (4.0, 0.01, 0.01, 0.01),
         "initial_control": (_HOVER, 0.0, 0.0, 0.0),
-        "process_noise_est": _QUADCOPTER_EST,
+        # The appendix's (0.02 x3, 0.03 x3, 0.04 x6, 0.001) lets the drag
+        # random-walk (std 0.03 a step): its estimate ends near 0.27. 1e-3 per state and 1e-6 on
+        # the drag learn it (0.08-0.13) and halve the cost gap
+        # (docs/experiments.md).
+        "process_noise_est": (1e-3,) * 12 + (1e-6,),
         "process_noise_no_est": _QUADCOPTER_NO_EST,
         "process_noise_tracking": (1e-3,) * 12,
+        "n_particles": 5000,
         "error_states": (0, 1, 2),
     }
     if case == "parameter":

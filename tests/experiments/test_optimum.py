@@ -11,10 +11,10 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from rs3kit.experiments import make_controller, pendulum_setup, run_episode
+from rs3kit.experiments import cartpole_setup, make_controller, pendulum_setup, run_episode
 from rs3kit.mpc import RS3Config
 from rs3kit.sim import Trajectory
-from rs3kit.systems import Pendulum
+from rs3kit.systems import CartPole, Pendulum
 
 
 def _controller_episode(steps: int) -> Trajectory:
@@ -66,3 +66,45 @@ def test_the_noise_free_optimum_and_the_controller_gap(steps: int) -> None:
     # lands 1.6-1.8 % above it (measured), within 2 %.
     assert episode.total_cost >= optimum - 1e-6
     assert episode.total_cost <= 1.02 * optimum
+
+
+def cartpole_optimum(guess: Trajectory) -> float:
+    """The same for the cart-pole: from [0, 0, -pi, 0], |u| <= 15, 150 steps."""
+    states, controls = guess.states.copy(), guess.controls.copy()
+    if states[-1, 2] < -np.pi:  # swung the other way: mirror (x, v, theta, omega, u)
+        states = np.column_stack(
+            [-states[:, 0], -states[:, 1], -2 * np.pi - states[:, 2], -states[:, 3]]
+        )
+        controls = -controls
+    steps = controls.shape[0]
+    model = CartPole()
+    xs, us, ps = ca.SX.sym("x", 4), ca.SX.sym("u", 1), ca.SX.sym("p", model.n_params)
+    step = ca.Function("step", [xs, us, ps], [model.symbolic_step(xs, us, ps)])
+    p = ca.DM(model.nominal_parameters)
+    q = ca.DM([0.01, 0.1, 1.0, 0.1])
+    opti = ca.Opti()
+    x = opti.variable(4, steps + 1)
+    u = opti.variable(1, steps)
+    opti.subject_to(x[:, 0] == ca.DM([0.0, 0.0, -np.pi, 0.0]))
+    cost = 0
+    for k in range(steps):
+        opti.subject_to(x[:, k + 1] == step(x[:, k], u[:, k], p))
+        cost += ca.dot(q, x[:, k] ** 2) + 0.001 * u[0, k] ** 2
+    cost += ca.dot(q, x[:, steps] ** 2)
+    opti.subject_to(opti.bounded(-15.0, u, 15.0))
+    opti.set_initial(x, states.T)
+    opti.set_initial(u, controls.T)
+    opti.minimize(cost)
+    opti.solver("ipopt", {"print_time": False}, {"print_level": 0, "sb": "yes"})
+    return float(opti.solve().value(cost))
+
+
+def test_the_cartpole_noise_free_optimum_and_the_controller_gap() -> None:
+    setup = cartpole_setup(noise=0.0)
+    episode = run_episode(setup, make_controller(setup), 1000)
+    optimum = cartpole_optimum(episode)
+    assert optimum == pytest.approx(289.73, abs=0.01)  # the issue's calibration
+    assert episode.total_cost >= optimum - 1e-6
+    # The Table 1 setting (horizon 40, N = 256, M = 8, K = 4) lands 2.5 %
+    # above it without noise (296.9, measured); within 5 %.
+    assert episode.total_cost <= 1.05 * optimum
