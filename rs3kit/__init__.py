@@ -5,13 +5,14 @@ The public API is re-exported here; the subpackages hold one family each:
 :mod:`rs3kit.sampling` (sampling distributions), :mod:`rs3kit.search` (the
 RS3 update and driver), :mod:`rs3kit.dynamics`, :mod:`rs3kit.costs`,
 :mod:`rs3kit.compile` (models and compiled rollouts), :mod:`rs3kit.systems`,
-:mod:`rs3kit.policies`, :mod:`rs3kit.mpc` (the controller),
+:mod:`rs3kit.policies` (open-loop, linear-feedback and neural laws),
+:mod:`rs3kit.mpc` (the controller), :mod:`rs3kit.estimation` (filters),
 :mod:`rs3kit.sim` (closed loop) and :mod:`rs3kit.testing` (contract checks).
 """
 
 from rs3kit.exceptions import ShapeError, StepSizeWarning
-from rs3kit.mpc import RS3Config, RS3Controller
-from rs3kit.policies import OpenLoopPolicy, Policy
+from rs3kit.mpc import PolicyController, RS3Config, RS3Controller
+from rs3kit.policies import LinearFeedbackPolicy, NeuralPolicy, OpenLoopPolicy, Policy
 from rs3kit.risk import CVaR, Entropic, Expectation, MeanVariance, RiskMeasure, VaR, WorstCase
 from rs3kit.sampling import AdaptiveGaussian, Gaussian, SamplingDistribution, TruncatedGaussian
 from rs3kit.search import (
@@ -37,9 +38,12 @@ __all__ = [
     "Exponential",
     "Gaussian",
     "Identity",
+    "LinearFeedbackPolicy",
     "MeanVariance",
+    "NeuralPolicy",
     "OpenLoopPolicy",
     "Policy",
+    "PolicyController",
     "PowerSchedule",
     "RS3Config",
     "RS3Controller",

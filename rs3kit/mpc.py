@@ -20,7 +20,7 @@ from rs3kit.scenarios import ScenarioSource
 from rs3kit.search import ConstantSchedule, StepSchedule, polyak_average, search_step
 from rs3kit.shape.base import ShapeFunction
 
-__all__ = ["ActInfo", "RS3Config", "RS3Controller"]
+__all__ = ["ActInfo", "PolicyController", "RS3Config", "RS3Controller"]
 
 FloatArray = NDArray[np.float64]
 
@@ -320,3 +320,69 @@ class RS3Controller:
             )
             risk = float(self.risk(plan_costs, scenarios.weights)[0])
         return iterations, risk
+
+
+class PolicyController:
+    """Apply a fixed policy with fixed parameters: no online optimisation.
+
+    For a policy trained offline (a network found by the stochastic search):
+    :meth:`act` evaluates the law at the current state. A time-indexed
+    policy reads block ``t`` at the episode's step ``t`` and raises past its
+    horizon.
+
+    Parameters
+    ----------
+    policy : Policy
+        The control law.
+    parameters : array_like of shape (D,)
+        Its flattened parameters.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rs3kit.policies import LinearFeedbackPolicy
+    >>> controller = PolicyController(LinearFeedbackPolicy(2, 1, 1), [-1.0, -1.0, 0.0])
+    >>> controller.reset()
+    >>> controller.act(np.array([0.5, 0.5]))[0]
+    array([-1.])
+    """
+
+    def __init__(self, policy: Policy, parameters: ArrayLike) -> None:
+        if not isinstance(policy, Policy):
+            message = f"policy must be a Policy, got {type(policy).__name__}"
+            raise TypeError(message)
+        self.policy = policy
+        self.parameters = as_array(parameters, "parameters", ndim=1, shape=(policy.dim,)).copy()
+        check_finite(self.parameters, "parameters")
+        self._t = 0
+
+    def reset(self, seed: int | np.random.SeedSequence | None = None) -> None:
+        """Start an episode (the seed is unused: the controller is deterministic).
+
+        Parameters
+        ----------
+        seed : int or numpy.random.SeedSequence, optional
+            Ignored.
+        """
+        self._t = 0
+
+    def act(self, state: ArrayLike) -> tuple[FloatArray, ActInfo]:
+        """The policy's control at the current state.
+
+        Parameters
+        ----------
+        state : array_like of shape (nx,)
+            The current state.
+
+        Returns
+        -------
+        control : ndarray of shape (nu,)
+            The control.
+        info : ActInfo
+            ``solved=False``, no iterations, the wall time.
+        """
+        start = time.perf_counter()
+        step = self._t if self.policy.time_indexed else 0
+        control = self.policy.act(state, self.parameters, step)
+        self._t += 1
+        return control, ActInfo(False, 0, float("nan"), time.perf_counter() - start)

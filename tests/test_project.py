@@ -46,3 +46,12 @@ def test_import_is_light() -> None:
     code = "import sys, rs3kit; print(any(m.split('.')[0] == 'torch' for m in sys.modules))"
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert done.stdout.strip() == "False"
+
+
+def test_ci_installs_only_the_pinned_cpu_torch() -> None:
+    """An open torch requirement would pull a multi-gigabyte CUDA build."""
+    ci = (ROOT / ".ci" / "run").read_text()
+    mentions = re.findall(r"torch\S*", ci)
+    assert mentions, "CI must install torch to test NeuralPolicy"
+    assert set(mentions) <= {"torch", "torch==2.13.0"}
+    assert "pip install --quiet torch==2.13.0" in ci

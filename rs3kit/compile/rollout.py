@@ -90,6 +90,73 @@ def _resolve_backend(backend: Backend, build: object) -> tuple[str, object]:
         return "numpy", None
 
 
+def scenario_inputs(
+    dynamics: SymbolicDynamics,
+    horizon: int,
+    n: int,
+    x0: ArrayLike,
+    params: ArrayLike | None,
+    noise: ArrayLike | None,
+) -> tuple[FloatArray, FloatArray, FloatArray | None]:
+    """Validate a rollout's scenario inputs and lay them out C-contiguous.
+
+    Parameters
+    ----------
+    dynamics : SymbolicDynamics
+        The model.
+    horizon : int
+        ``T``.
+    n : int
+        ``N``, the number of candidates.
+    x0 : array_like of shape (M, nx)
+        Initial states.
+    params : array_like of shape (M, n_params) or None
+        Parameters (nominal when ``None``).
+    noise : array_like of shape (M, T, nu) or (N, M, T, nu), or None
+        Additive control noise.
+
+    Returns
+    -------
+    x0 : ndarray of shape (M, nx)
+        Initial states.
+    params : ndarray of shape (M, n_params)
+        Parameters.
+    noise : ndarray of shape (M, T, nu) or (N, M, T, nu), or None
+        The noise.
+
+    Raises
+    ------
+    ShapeError
+        If a shape is wrong.
+    ValueError
+        If an input is not finite.
+    """
+    d = dynamics
+    x0_array = as_array(x0, "x0", ndim=2, shape=(None, d.nx))
+    m = x0_array.shape[0]
+    if params is None:
+        params = np.broadcast_to(d.nominal_parameters, (m, d.n_params))
+    params_array = as_array(params, "params", ndim=2, shape=(m, d.n_params), min_size=0)
+    arrays = [("x0", x0_array), ("params", params_array)]
+    noise_array = None
+    if noise is not None:
+        noise_array = np.asarray(noise, dtype=np.float64)
+        if noise_array.shape not in ((m, horizon, d.nu), (n, m, horizon, d.nu)):
+            message = (
+                f"noise must have shape (M, T, nu) = {(m, horizon, d.nu)} or "
+                f"(N, M, T, nu) = {(n, m, horizon, d.nu)}, got {noise_array.shape}"
+            )
+            raise ShapeError(message)
+        arrays.append(("noise", noise_array))
+    for name, array in arrays:
+        check_finite(array, name)
+    return (
+        np.ascontiguousarray(x0_array),
+        np.ascontiguousarray(params_array),
+        None if noise_array is None else np.ascontiguousarray(noise_array),
+    )
+
+
 @dataclass(frozen=True)
 class RolloutResult:
     """Trajectories of a batch of rollouts.
@@ -176,35 +243,14 @@ class CompiledRollout:
         self, x0: ArrayLike, params: ArrayLike | None, controls: ArrayLike, noise: ArrayLike | None
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray | None]:
         """Validate and lay out the inputs as C-contiguous float64 arrays."""
-        d = self.dynamics
-        x0_array = as_array(x0, "x0", ndim=2, shape=(None, d.nx))
-        m = x0_array.shape[0]
-        if params is None:
-            params = np.broadcast_to(d.nominal_parameters, (m, d.n_params))
-        params_array = as_array(params, "params", ndim=2, shape=(m, d.n_params), min_size=0)
         controls_array = as_array(
             controls, "controls", ndim=3, shape=(None, self.horizon, self.block)
         )
-        arrays = [("x0", x0_array), ("params", params_array), ("controls", controls_array)]
-        noise_array = None
-        if noise is not None:
-            noise_array = np.asarray(noise, dtype=np.float64)
-            n = controls_array.shape[0]
-            if noise_array.shape not in ((m, self.horizon, d.nu), (n, m, self.horizon, d.nu)):
-                message = (
-                    f"noise must have shape (M, T, nu) = {(m, self.horizon, d.nu)} or "
-                    f"(N, M, T, nu) = {(n, m, self.horizon, d.nu)}, got {noise_array.shape}"
-                )
-                raise ShapeError(message)
-            arrays.append(("noise", noise_array))
-        for name, array in arrays:
-            check_finite(array, name)
-        return (
-            np.ascontiguousarray(x0_array),
-            np.ascontiguousarray(params_array),
-            np.ascontiguousarray(controls_array),
-            None if noise_array is None else np.ascontiguousarray(noise_array),
+        check_finite(controls_array, "controls")
+        x0_array, params_array, noise_array = scenario_inputs(
+            self.dynamics, self.horizon, controls_array.shape[0], x0, params, noise
         )
+        return x0_array, params_array, np.ascontiguousarray(controls_array), noise_array
 
     def _run(
         self,
@@ -346,6 +392,7 @@ def compile_rollout(
     strict: bool = False,
     num_threads: int | None = None,
     policy: Policy | None = None,
+    stepped: bool = False,
 ) -> CompiledRollout:
     """Compile a model and a cost into a batched rollout.
 
@@ -377,7 +424,13 @@ def compile_rollout(
         sample-steps, one below.
     policy : Policy, optional
         A control law compiled into the loop, ``u_t = clip(pi(x_t, eta_t) +
-        w_t)``; open loop by default.
+        w_t)``; open loop by default. A policy with no symbolic form
+        (``policy.symbolic`` false, a neural network) gets a
+        :class:`~rs3kit.compile.SteppedRollout` instead.
+    stepped : bool, default False
+        Step the policy in Python (its ``act_batch`` on all ``N x M`` states
+        per step, the model through the compiled step kernel) even when it
+        is symbolic; the same costs as the fused kernel to rounding.
 
     Returns
     -------
@@ -410,6 +463,11 @@ def compile_rollout(
             f"the model has nx={dynamics.nx}, nu={dynamics.nu}"
         )
         raise ShapeError(message)
+    if policy is not None and (stepped or not policy.symbolic):
+        from rs3kit.compile.stepped import SteppedRollout
+
+        step = compile_step(dynamics, backend=backend, strict=strict)
+        return SteppedRollout(dynamics, cost, horizon, policy, step, num_threads)
     stage, terminal = rollout_programs(dynamics, cost, policy)
 
     def build() -> ctypes.CDLL:

@@ -26,7 +26,22 @@ from rs3kit.experiments.comparison import (
     run_episode,
     run_setup,
 )
-from rs3kit.experiments.table1 import SETTINGS, Table1Row, format_table1, reproduce_table1
+from rs3kit.experiments.policies import (
+    FeedbackComparison,
+    NeuralTraining,
+    NeuralTrainingResult,
+    compare_feedback,
+    pendulum_network,
+    swing_up_rate,
+    train_neural_pendulum,
+)
+from rs3kit.experiments.table1 import (
+    SETTINGS,
+    Table1Row,
+    feedback_setup,
+    format_table1,
+    reproduce_table1,
+)
 
 __all__ = [
     "BELIEF_SETUPS",
@@ -36,18 +51,26 @@ __all__ = [
     "BeliefRun",
     "BeliefSetup",
     "ComparisonSetup",
+    "FeedbackComparison",
+    "NeuralTraining",
+    "NeuralTrainingResult",
     "Table1Row",
     "belief_streams",
     "cartpole_setup",
+    "compare_feedback",
+    "feedback_setup",
     "format_table1",
     "make_belief_loop",
     "make_controller",
     "make_model",
+    "pendulum_network",
     "pendulum_setup",
     "reproduce_table1",
     "run_belief",
     "run_belief_episode",
     "run_episode",
     "run_setup",
+    "swing_up_rate",
+    "train_neural_pendulum",
     "write_runs",
 ]

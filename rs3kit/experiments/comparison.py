@@ -15,7 +15,7 @@ import numpy as np
 from rs3kit.costs import QuadraticCost
 from rs3kit.dynamics.symbolic import SymbolicDynamics
 from rs3kit.mpc import RS3Config, RS3Controller
-from rs3kit.policies import OpenLoopPolicy
+from rs3kit.policies import LinearFeedbackPolicy, OpenLoopPolicy, Policy
 from rs3kit.risk import CVaR, Expectation, RiskMeasure, WorstCase
 from rs3kit.sampling import Gaussian, SamplingDistribution, TruncatedGaussian
 from rs3kit.scenarios import ControlNoise
@@ -94,6 +94,13 @@ class ComparisonSetup:
         ``"truncated"``: the paper's truncated Gaussian inside the bounds;
         ``"clipped"``: an untruncated Gaussian whose samples the open-loop
         policy clips to the bounds (every planned control stays admissible).
+        Ignored for linear feedback.
+    policy : {"open_loop", "linear_feedback"}
+        The paper's open-loop plans, or ``u_t = K_t (x_t - x_ref) + v_t``
+        around the upright state (:class:`~rs3kit.policies.LinearFeedbackPolicy`).
+    gain_variance : float
+        For linear feedback: the sampling variance of each gain entry (the
+        feed-forward gets ``sampling_variance``).
     """
 
     system: str
@@ -108,6 +115,8 @@ class ComparisonSetup:
     sampling_variance: float = 4.0
     kappa: float = 1.0
     sampling: str = "truncated"
+    policy: str = "open_loop"
+    gain_variance: float = 1.0
 
     def cost(self) -> QuadraticCost:
         """The appendix cost: running ``x'Qx + u'Ru``, terminal ``x'Qx``.
@@ -237,8 +246,17 @@ def make_controller(setup: ComparisonSetup, risk: RiskMeasure | None = None) -> 
     model = make_model(setup)
     horizon = setup.controller.horizon
     size = horizon * model.nu
-    if setup.sampling == "truncated":
-        distribution: SamplingDistribution = TruncatedGaussian(
+    policy: Policy
+    if setup.policy == "linear_feedback":
+        policy = LinearFeedbackPolicy(model.nx, model.nu, horizon, angles=setup.angles)
+        distribution: SamplingDistribution = policy.initial_distribution(
+            gain_variance=setup.gain_variance, feedforward_variance=setup.sampling_variance
+        )
+    elif setup.policy != "open_loop":
+        message = f"policy must be 'open_loop' or 'linear_feedback', got {setup.policy!r}"
+        raise ValueError(message)
+    elif setup.sampling == "truncated":
+        distribution = TruncatedGaussian(
             np.zeros(size),
             np.full(size, setup.sampling_variance),
             np.tile(model.control_lower, horizon),
@@ -252,16 +270,18 @@ def make_controller(setup: ComparisonSetup, risk: RiskMeasure | None = None) -> 
     else:
         message = f"sampling must be 'truncated' or 'clipped', got {setup.sampling!r}"
         raise ValueError(message)
-    return RS3Controller(
-        model,
-        setup.cost(),
-        OpenLoopPolicy(
+    if setup.policy == "open_loop":
+        policy = OpenLoopPolicy(
             model.nx,
             model.nu,
             horizon,
             lower=model.control_lower if setup.sampling == "clipped" else None,
             upper=model.control_upper if setup.sampling == "clipped" else None,
-        ),
+        )
+    return RS3Controller(
+        model,
+        setup.cost(),
+        policy,
         distribution,
         Exponential(setup.kappa),
         CVaR(setup.gamma) if risk is None else risk,

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from rs3kit.experiments.comparison import (
     PAPER_TABLE1,
@@ -13,7 +13,7 @@ from rs3kit.experiments.comparison import (
 )
 from rs3kit.risk import CVaR, Expectation
 
-__all__ = ["SETTINGS", "Table1Row", "format_table1", "reproduce_table1"]
+__all__ = ["SETTINGS", "Table1Row", "feedback_setup", "format_table1", "reproduce_table1"]
 
 # (system, noise) of every column of the paper's Table 1.
 SETTINGS: tuple[tuple[str, float], ...] = (
@@ -41,9 +41,11 @@ class Table1Row:
     noise : float
         The control-noise standard deviation.
     method : str
-        ``"RS3"`` (CVaR(0.9), this library), ``"MPPI"`` (the risk-neutral
-        baseline: expectation, exponential shape, the same budget), or the
-        paper's ``"RS3 (paper)"`` and ``"SDPG (paper)"``.
+        ``"RS3"`` (CVaR(0.9), open loop as the paper, this library),
+        ``"RS3 feedback"`` (the same with linear feedback),
+        ``"MPPI"`` (the risk-neutral baseline: expectation, exponential
+        shape, the same budget), or the paper's ``"RS3 (paper)"`` and
+        ``"SDPG (paper)"``.
     mean, var, cvar : float
         The statistics of the episode costs.
     episodes : int
@@ -63,6 +65,25 @@ def _setup(system: str, noise: float) -> ComparisonSetup:
     return pendulum_setup(noise) if system == "pendulum" else cartpole_setup(noise)
 
 
+def feedback_setup(setup: ComparisonSetup) -> ComparisonSetup:
+    """The same setting and budget with linear feedback instead of open-loop plans.
+
+    Parameters
+    ----------
+    setup : ComparisonSetup
+        A Table 1 setting.
+
+    Returns
+    -------
+    ComparisonSetup
+        ``policy="linear_feedback"`` with the gain variance chosen on the
+        tuning seeds: 0.1 for the pendulum, 1 for the cart-pole.
+    """
+    return replace(
+        setup, policy="linear_feedback", gain_variance=0.1 if setup.system == "pendulum" else 1.0
+    )
+
+
 def reproduce_table1(
     *, episodes: int = 50, seed: int = 1000, progress: bool = False
 ) -> list[Table1Row]:
@@ -80,13 +101,19 @@ def reproduce_table1(
     Returns
     -------
     list of Table1Row
-        For every setting: this library's RS3 and MPPI, then the paper's rows.
+        For every setting: this library's RS3 (open loop, as the paper), RS3
+        with linear feedback (the same budget) and MPPI, then the paper's rows.
     """
     rows = []
     for system, noise in SETTINGS:
         setup = _setup(system, noise)
-        for method, risk in (("RS3", CVaR(setup.gamma)), ("MPPI", Expectation())):
-            result, _ = run_setup(setup, episodes, risk=risk, seed=seed, progress=progress)
+        runs = (
+            ("RS3", setup, CVaR(setup.gamma)),
+            ("RS3 feedback", feedback_setup(setup), CVaR(setup.gamma)),
+            ("MPPI", setup, Expectation()),
+        )
+        for method, chosen, risk in runs:
+            result, _ = run_setup(chosen, episodes, risk=risk, seed=seed, progress=progress)
             rows.append(
                 Table1Row(system, noise, method, result.mean, result.var, result.cvar, episodes)
             )

@@ -29,7 +29,11 @@ class Policy(ABC):
 
     Subclasses implement :meth:`symbolic_control`, the law in CasADi (so a
     compiled rollout runs the whole closed loop), and may override
-    :meth:`_act` for speed; the base validates.
+    :meth:`_act` and :meth:`act_batch` for speed; the base validates. A
+    policy with no symbolic form (a neural network) sets ``symbolic =
+    False`` and implements :meth:`act_batch`: its rollouts then run step by
+    step, the law evaluated on all ``N x M`` states at once and the model
+    through the compiled step kernel.
 
     Parameters
     ----------
@@ -40,6 +44,9 @@ class Policy(ABC):
     horizon : int
         Steps ``T`` of a plan.
     """
+
+    symbolic: bool = True
+    """Whether :meth:`symbolic_control` exists (then the rollout is fused and compiled)."""
 
     def __init__(self, nx: int, nu: int, horizon: int) -> None:
         self.nx = check_positive_int(nx, "nx")
@@ -131,6 +138,32 @@ class Policy(ABC):
             xs, es = ca.SX.sym("x", self.nx), ca.SX.sym("e", self.block_size)
             self._law = ca.Function("law", [xs, es], [self.symbolic_control(xs, es)])
         return np.asarray(self._law(x, block), dtype=np.float64).reshape(self.nu)
+
+    def act_batch(self, x: ArrayLike, eta_t: ArrayLike) -> FloatArray:
+        """The law for many candidates and states at once.
+
+        Parameters
+        ----------
+        x : array_like of shape (N, M, nx)
+            States of candidate ``n``'s ``M`` trajectories.
+        eta_t : array_like of shape (N, block_size)
+            Each candidate's parameters at this step.
+
+        Returns
+        -------
+        ndarray of shape (N, M, nu)
+            The planned controls (before noise and clipping).
+        """
+        states = np.asarray(x, dtype=np.float64)
+        blocks = np.asarray(eta_t, dtype=np.float64)
+        n, m = states.shape[:2]
+        if self._law is None:
+            xs, es = ca.SX.sym("x", self.nx), ca.SX.sym("e", self.block_size)
+            self._law = ca.Function("law", [xs, es], [self.symbolic_control(xs, es)])
+        columns = self._law.map(n * m)(
+            states.reshape(n * m, self.nx).T, np.repeat(blocks, m, axis=0).T
+        )
+        return np.asarray(columns, dtype=np.float64).T.reshape(n, m, self.nu)
 
     def blocks(self, eta: ArrayLike) -> FloatArray:
         """Lay flattened parameters out as the rollout reads them.

@@ -99,6 +99,25 @@ class OpenLoopPolicy(Policy):
                 control[i] = ca.fmin(control[i], self.upper[i])
         return control
 
+    def act_batch(self, x: ArrayLike, eta_t: ArrayLike) -> NDArray[np.float64]:
+        """Each candidate's planned control, for all of its states.
+
+        Parameters
+        ----------
+        x : array_like of shape (N, M, nx)
+            States (unused).
+        eta_t : array_like of shape (N, nu)
+            The planned controls of this step.
+
+        Returns
+        -------
+        ndarray of shape (N, M, nu)
+            ``eta_t`` clipped to the policy's bounds, repeated over ``M``.
+        """
+        states = np.asarray(x)
+        blocks = np.clip(np.asarray(eta_t, dtype=np.float64), self.lower, self.upper)
+        return np.repeat(blocks[:, None, :], states.shape[1], axis=1)
+
     def _act(self, x: NDArray[np.float64], eta: NDArray[np.float64], t: int) -> NDArray[np.float64]:
         """Read the ``t``-th control of the plan, clipped to the bounds."""
         return np.clip(eta[t * self.nu : (t + 1) * self.nu], self.lower, self.upper)

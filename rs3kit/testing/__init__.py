@@ -16,10 +16,12 @@ from rs3kit.testing.contracts import (
 )
 from rs3kit.testing.dynamics import check_dynamics
 from rs3kit.testing.estimation import check_estimator
+from rs3kit.testing.policies import check_policy
 
 __all__ = [
     "check_dynamics",
     "check_estimator",
+    "check_policy",
     "check_risk_measure",
     "check_sampling_distribution",
     "check_shape_function",
