@@ -19,6 +19,7 @@ __all__ = ["INTEGRATORS", "SymbolicDynamics"]
 FloatArray = NDArray[np.float64]
 
 Integrator = Literal["euler", "semi_implicit_euler", "rk4"]
+#: The discretisations of a continuous-time model.
 INTEGRATORS: tuple[str, ...] = ("euler", "semi_implicit_euler", "rk4")
 
 

@@ -35,7 +35,7 @@ __all__ = [
     "run_setup",
 ]
 
-# The paper's Table 1: (mean, VaR, CVaR) of the final costs by noise level.
+#: The paper's Table 1: ``(mean, VaR, CVaR)`` of the final costs, by system, method and noise.
 PAPER_TABLE1: dict[str, dict[str, dict[float, tuple[float, float, float]]]] = {
     "pendulum": {
         "RS3": {
@@ -61,6 +61,7 @@ PAPER_TABLE1: dict[str, dict[str, dict[float, tuple[float, float, float]]]] = {
     },
 }
 
+#: The risk measures of ``rs3kit run --risk``, by name.
 RISKS: dict[str, RiskMeasure] = {"cvar": CVaR(0.9), "mean": Expectation(), "worst": WorstCase()}
 
 

@@ -15,7 +15,7 @@ from rs3kit.risk import CVaR, Expectation
 
 __all__ = ["SETTINGS", "Table1Row", "feedback_setup", "format_table1", "reproduce_table1"]
 
-# (system, noise) of every column of the paper's Table 1.
+#: ``(system, noise)`` of every column of the paper's Table 1.
 SETTINGS: tuple[tuple[str, float], ...] = (
     ("pendulum", 0.3),
     ("pendulum", 1.0),
