@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+from importlib.util import find_spec
 from pathlib import Path
 
 import rs3kit
@@ -35,7 +36,12 @@ napoleon_numpy_docstring = True
 napoleon_use_rtype = False
 napoleon_preprocess_types = False
 autosummary_generate = True
-autodoc_default_options = {"members": True, "show-inheritance": True, "no-value": True}
+autodoc_default_options = {
+    "members": True,
+    "show-inheritance": True,
+    "no-value": True,
+    "special-members": "__call__",
+}
 autodoc_typehints = "none"  # the docstrings carry the types, with shapes
 autodoc_member_order = "bysource"
 
@@ -58,9 +64,19 @@ sphinx_gallery_conf = {
     "plot_gallery": os.environ.get("RS3KIT_DOCS_NO_TUTORIALS") != "1",
 }
 
+# MathJax from a local copy when one is installed (``pip install --no-deps
+# jupyter-server-mathjax``, as CI does): the built pages then render their
+# maths with no network at all. Otherwise the reader's browser loads MathJax.
+_mathjax = find_spec("jupyter_server_mathjax")
+html_static_path: list[str] = []
+if _mathjax is not None and _mathjax.submodule_search_locations:
+    _static = Path(next(iter(_mathjax.submodule_search_locations))) / "static"
+    if (_static / "MathJax.js").is_file():
+        html_static_path.append(str(_static))
+        mathjax_path = "MathJax.js?config=TeX-AMS-MML_HTMLorMML"
+
 myst_heading_anchors = 3
 html_theme = "alabaster"
-html_static_path = []
 html_theme_options = {
     "description": "Risk-sensitive stochastic search for MPC",
     "fixed_sidebar": True,

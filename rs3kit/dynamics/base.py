@@ -38,6 +38,21 @@ class Dynamics(ABC):
         experiments (estimated by the particle filter), a subset of
         ``parameters``.
 
+    Attributes
+    ----------
+    state_names, control_names, parameter_names : tuple of str
+        The names, in the order of ``x``, ``u`` and ``p``.
+    nominal_parameters : ndarray of shape (n_params,)
+        The nominal parameter vector (read-only), e.g. for
+        ``ControlNoise(std, params=model.nominal_parameters)``.
+    control_lower, control_upper : ndarray of shape (nu,)
+        The control bounds (read-only); ``np.tile(model.control_lower, T)``
+        bounds an open-loop plan of ``T`` steps.
+    dt : float
+        The time step.
+    uncertain_parameters : tuple of str
+        The uncertain parameters' names.
+
     Notes
     -----
     The contract, checked by :func:`rs3kit.testing.check_dynamics`:

@@ -63,7 +63,11 @@ class SymbolicDynamics(Dynamics):
         For ``"semi_implicit_euler"``: the states updated first (velocities);
         the others (positions) are then updated with the new velocities.
     angle_states : sequence of int, optional
-        States that are angles (costs may wrap their errors to ``[-pi, pi)``).
+        States that are angles. This is a record for your own code: a cost
+        or a policy wraps only the states named in its own ``angles=``
+        (:class:`~rs3kit.costs.QuadraticCost`,
+        :class:`~rs3kit.policies.LinearFeedbackPolicy`), for instance
+        ``QuadraticCost(q, r, target, angles=model.angle_states)``.
 
     Notes
     -----
