@@ -127,6 +127,26 @@ def _parser() -> argparse.ArgumentParser:
         help="first episode seed (default 1000 for table1, 2000 for belief)",
     )
     reproduce.add_argument("--out", type=Path, default=Path("rs3kit-output"), help="output folder")
+    where = reproduce.add_mutually_exclusive_group()
+    where.add_argument(
+        "--workers",
+        type=_positive_int,
+        default=None,
+        help="table1: run the episodes on a new Dask LocalCluster of N workers "
+        "(default: a local process pool, one worker per core)",
+    )
+    where.add_argument(
+        "--scheduler",
+        default=None,
+        help="table1: run the episodes on a running Dask scheduler, tcp://HOST:PORT",
+    )
+    report = commands.add_parser(
+        "report",
+        help="the table, intervals and histograms of a stored sweep",
+        description="Write DIR/report.md (the table with bootstrap intervals, cost "
+        "histograms) from the per-episode results stored by `rs3kit reproduce table1 --out`.",
+    )
+    report.add_argument("directory", type=Path, help="the sweep's folder (OUT/table1)")
     demo = commands.add_parser(
         "demo",
         help="minimise the CVaR and the mean of (u - xi)^2, xi ~ Exponential(1)",
@@ -268,19 +288,55 @@ def _reproduce(args: argparse.Namespace) -> int:
     if args.experiment == "belief":
         return _reproduce_belief(args)
 
-    from rs3kit.experiments import format_table1, reproduce_table1
+    from contextlib import nullcontext
+
+    from rs3kit.experiments import PAPER_TABLE1, Table1Row, format_table1
+    from rs3kit.experiments.report import summarise, write_report
+    from rs3kit.experiments.sweep import ResultStore, dask_executor, run_sweep, table1_tasks
 
     episodes = args.episodes or (10 if args.quick else 50)
-    _prepare(args.out)
-    start = time.perf_counter()
     seed = 1000 if args.seed is None else args.seed
-    rows = reproduce_table1(episodes=episodes, seed=seed, progress=sys.stderr.isatty())
+    _prepare(args.out)
+    folder = args.out / "table1"
+    tasks = table1_tasks(episodes, seed=seed)
+    store = ResultStore(folder, {"sweep": "table1", "episodes": episodes, "seed": seed})
+    start = time.perf_counter()
+    where = (
+        dask_executor(workers=args.workers, scheduler=args.scheduler)
+        if args.workers or args.scheduler
+        else nullcontext(None)
+    )
+    with where as executor:
+        summary = run_sweep(tasks, store, executor=executor, progress=sys.stderr.isatty())
+    rows = [
+        Table1Row(r.system, r.noise, r.method, r.mean, r.var, r.cvar, r.episodes)
+        for r in summarise(store, {task.key for task in tasks})
+    ]
+    for system, table in PAPER_TABLE1.items():
+        for method, by_noise in table.items():
+            for noise, (mean, var, cvar) in by_noise.items():
+                rows.append(Table1Row(system, noise, f"{method} (paper)", mean, var, cvar, 0))
     print(f"Table 1: episode costs over {episodes} seeded episodes per setting (noise std s)")
     print(format_table1(rows))
-    print(f"wall time {time.perf_counter() - start:.0f} s")
-    args.out.mkdir(parents=True, exist_ok=True)
+    print(
+        f"{summary.completed} episodes run, {summary.skipped} already stored, "
+        f"{summary.failed} failed; wall time {time.perf_counter() - start:.0f} s"
+    )
     (args.out / "table1.json").write_text(json.dumps([as_dict(row) for row in rows], indent=2))
-    print(f"wrote {args.out / 'table1.json'}")
+    write_report(folder)
+    print(f"wrote {args.out / 'table1.json'} and {folder / 'report.md'}")
+    return 0 if summary.failed == 0 else 1
+
+
+def _report(args: argparse.Namespace) -> int:
+    """The ``report`` command."""
+    from rs3kit.experiments.report import write_report
+
+    try:
+        target = write_report(args.directory)
+    except FileNotFoundError as error:
+        sys.exit(f"rs3kit: error: {error}")
+    print(f"wrote {target}")
     return 0
 
 
@@ -325,6 +381,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.experiment == "table1" and args.name is not None:
             parser.error(f"reproduce table1 takes no NAME (got {args.name!r})")
         return _reproduce(args)
+    if args.command == "report":
+        return _report(args)
     return _demo(args)
 
 

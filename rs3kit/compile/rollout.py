@@ -44,9 +44,16 @@ def _pointer(array: FloatArray | None) -> ctypes._Pointer | None:  # type: ignor
 
 
 def _threads(work: int, requested: int | None) -> int:
-    """The OpenMP thread count for ``work`` sample-steps."""
+    """The OpenMP thread count for ``work`` sample-steps.
+
+    ``RS3KIT_NUM_THREADS`` caps it for the process (sweep workers set it to 1:
+    their parallelism is across episodes).
+    """
     if requested is not None:
         return requested
+    cap = os.environ.get("RS3KIT_NUM_THREADS")
+    if cap is not None and cap.isdigit() and int(cap) > 0:
+        return 1 if work < _PARALLEL_MIN_WORK else int(cap)
     available = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     return 1 if work < _PARALLEL_MIN_WORK else max(1, available or 1)
 

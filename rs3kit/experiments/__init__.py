@@ -2,7 +2,10 @@
 
 :mod:`~rs3kit.experiments.comparison` and :mod:`~rs3kit.experiments.table1`
 hold the comparison of Table 1; :mod:`~rs3kit.experiments.belief` the
-belief-space experiments (RS3 on a particle filter's belief).
+belief-space experiments (RS3 on a particle filter's belief);
+:mod:`~rs3kit.experiments.sweep` and :mod:`~rs3kit.experiments.report` the
+Monte-Carlo sweeps on any executor (a process pool, Dask) with a resumable
+store, and the reports built from it.
 """
 
 from rs3kit.experiments.belief import (
@@ -35,6 +38,18 @@ from rs3kit.experiments.policies import (
     swing_up_rate,
     train_neural_pendulum,
 )
+from rs3kit.experiments.report import ReportRow, summarise, write_report
+from rs3kit.experiments.sweep import (
+    METHODS,
+    EpisodeTask,
+    ResultStore,
+    SweepSummary,
+    bootstrap_interval,
+    dask_executor,
+    run_sweep,
+    run_task,
+    table1_tasks,
+)
 from rs3kit.experiments.table1 import (
     SETTINGS,
     Table1Row,
@@ -45,19 +60,26 @@ from rs3kit.experiments.table1 import (
 
 __all__ = [
     "BELIEF_SETUPS",
+    "METHODS",
     "PAPER_TABLE1",
     "RISKS",
     "SETTINGS",
     "BeliefRun",
     "BeliefSetup",
     "ComparisonSetup",
+    "EpisodeTask",
     "FeedbackComparison",
     "NeuralTraining",
     "NeuralTrainingResult",
+    "ReportRow",
+    "ResultStore",
+    "SweepSummary",
     "Table1Row",
     "belief_streams",
+    "bootstrap_interval",
     "cartpole_setup",
     "compare_feedback",
+    "dask_executor",
     "feedback_setup",
     "format_table1",
     "make_belief_loop",
@@ -70,7 +92,12 @@ __all__ = [
     "run_belief_episode",
     "run_episode",
     "run_setup",
+    "run_sweep",
+    "run_task",
+    "summarise",
     "swing_up_rate",
+    "table1_tasks",
     "train_neural_pendulum",
+    "write_report",
     "write_runs",
 ]

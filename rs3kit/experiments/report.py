@@ -1,0 +1,160 @@
+"""Reports built only from a sweep's stored results: the table, intervals, histograms."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from rs3kit.experiments.comparison import PAPER_TABLE1
+from rs3kit.experiments.sweep import METHODS, ResultStore, bootstrap_interval
+from rs3kit.experiments.table1 import Table1Row, format_table1
+from rs3kit.risk import CVaR, VaR
+
+__all__ = ["ReportRow", "summarise", "write_report"]
+
+
+@dataclass(frozen=True)
+class ReportRow:
+    """One method in one setting, from the stored episode costs.
+
+    Parameters
+    ----------
+    system : str
+        The system.
+    noise : float
+        The control-noise standard deviation.
+    method : str
+        The method.
+    episodes : int
+        Stored episodes.
+    mean, var, cvar : float
+        Mean, VaR(0.9) and CVaR(0.9) of their costs.
+    mean_ci, cvar_ci : tuple of float
+        90 % percentile-bootstrap intervals of the mean and the CVaR.
+    """
+
+    system: str
+    noise: float
+    method: str
+    episodes: int
+    mean: float
+    var: float
+    cvar: float
+    mean_ci: tuple[float, float]
+    cvar_ci: tuple[float, float]
+
+
+def _cvar(costs: np.ndarray) -> float:
+    return float(CVaR(0.9)(costs[None])[0])
+
+
+def _costs(
+    store: ResultStore, keys: set[str] | None = None
+) -> dict[tuple[str, float, str], np.ndarray]:
+    groups: dict[tuple[str, float, str], list[tuple[int, float]]] = {}
+    for result in store.results():
+        if keys is not None and result["key"] not in keys:
+            continue
+        key = (result["system"], float(result["noise"]), result["method"])
+        groups.setdefault(key, []).append((int(result["seed"]), float(result["cost"])))
+    return {key: np.array([c for _, c in sorted(v)]) for key, v in groups.items()}
+
+
+def summarise(store: ResultStore, keys: set[str] | None = None) -> list[ReportRow]:
+    """The statistics of every (setting, method) in the store.
+
+    Parameters
+    ----------
+    store : ResultStore
+        A sweep's results.
+    keys : set of str, optional
+        Only these tasks (by default every stored one).
+
+    Returns
+    -------
+    list of ReportRow
+        Sorted by system, noise and method.
+    """
+    rows = []
+    order = {method: i for i, method in enumerate(METHODS)}
+    for (system, noise, method), costs in sorted(
+        _costs(store, keys).items(),
+        key=lambda item: (item[0][0] != "pendulum", item[0][1], order.get(item[0][2], 99)),
+    ):
+        rows.append(
+            ReportRow(
+                system=system,
+                noise=noise,
+                method=method,
+                episodes=int(costs.shape[0]),
+                mean=float(costs.mean()),
+                var=float(VaR(0.9)(costs[None])[0]),
+                cvar=_cvar(costs),
+                mean_ci=bootstrap_interval(costs, lambda c: float(c.mean())),
+                cvar_ci=bootstrap_interval(costs, _cvar),
+            )
+        )
+    return rows
+
+
+def write_report(directory: str | Path) -> Path:
+    """Write ``report.md``, ``report.json`` and cost histograms from a stored sweep.
+
+    Parameters
+    ----------
+    directory : str or pathlib.Path
+        The sweep's output directory (its ``done/`` results).
+
+    Returns
+    -------
+    pathlib.Path
+        ``report.md``.
+
+    Raises
+    ------
+    FileNotFoundError
+        If the directory holds no stored results.
+    """
+    from rs3kit.plotting import plot_cost_histogram
+
+    folder = Path(directory)
+    store = ResultStore(folder)
+    rows = summarise(store)
+    if not rows:
+        message = f"{folder} holds no stored results (done/*.json)"
+        raise FileNotFoundError(message)
+    table_rows = [
+        Table1Row(r.system, r.noise, r.method, r.mean, r.var, r.cvar, r.episodes) for r in rows
+    ]
+    for system, noise in sorted({(r.system, r.noise) for r in rows}):
+        paper = PAPER_TABLE1.get(system, {}).get("RS3", {}).get(noise)
+        if paper is not None:
+            table_rows.append(Table1Row(system, noise, "RS3 (paper)", *paper, 0))
+    costs = _costs(store)
+    lines = [
+        "# Sweep report",
+        "",
+        f"{len(store.results())} stored episodes, {len(store.failures())} failed tasks.",
+        "Built only from the stored per-episode results in `done/`.",
+        "",
+        "| system | noise | method | episodes | mean [90 % CI] | VaR 0.9 | CVaR 0.9 [90 % CI] |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r.system} | {r.noise} | {r.method} | {r.episodes} | {r.mean:.1f} "
+            f"[{r.mean_ci[0]:.1f}, {r.mean_ci[1]:.1f}] | {r.var:.1f} | {r.cvar:.1f} "
+            f"[{r.cvar_ci[0]:.1f}, {r.cvar_ci[1]:.1f}] |"
+        )
+    lines += ["", "```", format_table1(table_rows), "```", ""]
+    for (system, noise, method), values in sorted(costs.items()):
+        name = f"costs_{system}_{noise}_{method.replace(' ', '-')}.png"
+        plot_cost_histogram(values, folder / name)
+        lines.append(f"![{system} s={noise} {method}]({name})")
+    (folder / "report.json").write_text(json.dumps([asdict(r) for r in rows], indent=1))
+    target = folder / "report.md"
+    target.write_text("\n".join(lines) + "\n")
+    return target

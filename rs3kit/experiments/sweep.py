@@ -1,0 +1,457 @@
+"""Monte-Carlo sweeps: independent episode tasks on any executor, a resumable store.
+
+A sweep expands settings x methods x seeds into :class:`EpisodeTask` objects.
+Each task is a pure function of itself (its seed drives the plant and the
+controller through :func:`rs3kit.sim.episode_streams`), so the costs are the
+same whatever runs them: this process, a process pool, or a Dask cluster
+(``distributed``'s ``Client.get_executor()``). Every finished task is written
+at once to a :class:`ResultStore` (one small JSON file per task, atomically);
+running the same sweep again skips what is stored, so an interrupted sweep
+resumes. A failing task is retried a bounded number of times, then recorded
+with its error; it never stops the others.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+import traceback
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
+from contextlib import contextmanager
+from dataclasses import asdict, dataclass
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rs3kit.experiments.comparison import (
+    cartpole_setup,
+    make_controller,
+    pendulum_setup,
+    run_episode,
+)
+from rs3kit.experiments.table1 import SETTINGS, feedback_setup
+from rs3kit.risk import CVaR, Expectation
+
+__all__ = [
+    "METHODS",
+    "EpisodeTask",
+    "ResultStore",
+    "SweepSummary",
+    "bootstrap_interval",
+    "dask_executor",
+    "run_sweep",
+    "run_task",
+    "table1_tasks",
+]
+
+METHODS: tuple[str, ...] = ("RS3", "RS3 feedback", "MPPI")
+"""The methods of the Table 1 sweep."""
+
+
+@dataclass(frozen=True)
+class EpisodeTask:
+    """One episode of one method in one setting.
+
+    Parameters
+    ----------
+    system : str
+        ``"pendulum"`` or ``"cartpole"``.
+    noise : float
+        The control-noise standard deviation.
+    method : str
+        One of :data:`METHODS`.
+    seed : int
+        The episode seed.
+    """
+
+    system: str
+    noise: float
+    method: str
+    seed: int
+
+    @property
+    def key(self) -> str:
+        """A file-safe identifier, unique within a sweep.
+
+        Returns
+        -------
+        str
+            For instance ``"pendulum_1.0_RS3-feedback_1003"``.
+        """
+        return f"{self.system}_{self.noise}_{self.method.replace(' ', '-')}_{self.seed}"
+
+
+def table1_tasks(
+    episodes: int, *, seed: int = 1000, settings: Iterable[tuple[str, float]] = SETTINGS
+) -> list[EpisodeTask]:
+    """The tasks of the Table 1 sweep: every setting, method and episode.
+
+    Parameters
+    ----------
+    episodes : int
+        Episodes per setting and method (seeds ``seed, ..., seed + E - 1``,
+        the same for every method).
+    seed : int, default 1000
+        The first seed.
+    settings : iterable of (str, float), optional
+        ``(system, noise)`` pairs (all of Table 1 by default).
+
+    Returns
+    -------
+    list of EpisodeTask
+        In a fixed order.
+    """
+    return [
+        EpisodeTask(system, float(noise), method, seed + e)
+        for system, noise in settings
+        for method in METHODS
+        for e in range(episodes)
+    ]
+
+
+_CONTROLLERS: dict[tuple[str, float, str], Any] = {}
+
+
+def run_task(task: EpisodeTask) -> dict[str, Any]:
+    """Run one task (in whatever process the executor chose).
+
+    The controller of each (setting, method) is built once per process; its
+    compiled kernel comes from the on-disk cache, not through pickling. The
+    process runs its kernels on one thread (``RS3KIT_NUM_THREADS=1``): a
+    sweep's parallelism is across tasks.
+
+    Parameters
+    ----------
+    task : EpisodeTask
+        The task.
+
+    Returns
+    -------
+    dict
+        The task's fields, its ``key``, ``cost``, ``final_state`` and
+        ``seconds``.
+    """
+    os.environ["RS3KIT_NUM_THREADS"] = "1"
+    start = time.perf_counter()
+    base = pendulum_setup(task.noise) if task.system == "pendulum" else cartpole_setup(task.noise)
+    if task.method not in METHODS:
+        message = f"unknown method {task.method!r}: choose one of {METHODS}"
+        raise ValueError(message)
+    setup = feedback_setup(base) if task.method == "RS3 feedback" else base
+    key = (task.system, task.noise, task.method)
+    if key not in _CONTROLLERS:
+        risk = Expectation() if task.method == "MPPI" else CVaR(setup.gamma)
+        _CONTROLLERS[key] = (setup, make_controller(setup, risk))
+    setup, controller = _CONTROLLERS[key]
+    trajectory = run_episode(setup, controller, task.seed)
+    return {
+        **asdict(task),
+        "key": task.key,
+        "cost": trajectory.total_cost,
+        "final_state": trajectory.states[-1].tolist(),
+        "seconds": time.perf_counter() - start,
+    }
+
+
+class ResultStore:
+    """Per-task results on disk: ``done/<key>.json`` and ``failed/<key>.json``.
+
+    Each file is written atomically (a temporary file, then a rename), so a
+    killed sweep leaves only whole results. Every record carries the package
+    version and the sweep's config.
+
+    Parameters
+    ----------
+    directory : str or pathlib.Path
+        The output directory (created).
+    config : dict, optional
+        The sweep's settings, stored with every record and in
+        ``config.json``.
+    """
+
+    def __init__(self, directory: str | Path, config: dict[str, Any] | None = None) -> None:
+        from rs3kit import __version__
+
+        self.directory = Path(directory)
+        (self.directory / "done").mkdir(parents=True, exist_ok=True)
+        (self.directory / "failed").mkdir(parents=True, exist_ok=True)
+        self.config = {} if config is None else dict(config)
+        self.version = __version__
+        if config is not None:
+            self._write(self.directory / "config.json", {"version": __version__, **self.config})
+
+    @staticmethod
+    def _write(path: Path, data: dict[str, Any]) -> None:
+        temporary = path.with_suffix(f".{os.getpid()}.tmp")
+        temporary.write_text(json.dumps(data, indent=1))
+        os.replace(temporary, path)
+
+    def done_keys(self) -> set[str]:
+        """Return the keys of the finished tasks.
+
+        Returns
+        -------
+        set of str
+            One per ``done/*.json``.
+        """
+        return {path.stem for path in (self.directory / "done").glob("*.json")}
+
+    def record(self, key: str, result: dict[str, Any]) -> None:
+        """Store a finished task (and clear an earlier failure).
+
+        Parameters
+        ----------
+        key : str
+            The task's key.
+        result : dict
+            What :func:`run_task` returned.
+        """
+        data = {**result, "version": self.version, "config": self.config}
+        self._write(self.directory / "done" / f"{key}.json", data)
+        (self.directory / "failed" / f"{key}.json").unlink(missing_ok=True)
+
+    def fail(self, key: str, task: EpisodeTask, error: str, attempts: int) -> None:
+        """Store a task that failed every attempt.
+
+        Parameters
+        ----------
+        key : str
+            The task's key.
+        task : EpisodeTask
+            The task.
+        error : str
+            The last traceback.
+        attempts : int
+            How many times it ran.
+        """
+        data = {**asdict(task), "error": error, "attempts": attempts, "version": self.version}
+        self._write(self.directory / "failed" / f"{key}.json", data)
+
+    def results(self) -> list[dict[str, Any]]:
+        """Every stored result, sorted by key.
+
+        Returns
+        -------
+        list of dict
+            The records of ``done/``.
+        """
+        paths = sorted((self.directory / "done").glob("*.json"))
+        return [json.loads(path.read_text()) for path in paths]
+
+    def failures(self) -> list[dict[str, Any]]:
+        """Every task that failed all its attempts.
+
+        Returns
+        -------
+        list of dict
+            The records of ``failed/``.
+        """
+        return [
+            json.loads(p.read_text()) for p in sorted((self.directory / "failed").glob("*.json"))
+        ]
+
+
+@dataclass(frozen=True)
+class SweepSummary:
+    """What a :func:`run_sweep` call did.
+
+    Parameters
+    ----------
+    total : int
+        Tasks in the sweep.
+    skipped : int
+        Already stored, not run again.
+    completed : int
+        Run and stored by this call.
+    failed : int
+        Failed every attempt (recorded in ``failed/``).
+    wall_time_s : float
+        Wall time of the call.
+    """
+
+    total: int
+    skipped: int
+    completed: int
+    failed: int
+    wall_time_s: float
+
+
+def _process_pool(workers: int | None) -> ProcessPoolExecutor:
+    # spawn, not fork: the parent may hold OpenMP threads, which fork breaks.
+    return ProcessPoolExecutor(
+        max_workers=workers or os.cpu_count(), mp_context=get_context("spawn")
+    )
+
+
+@contextmanager
+def dask_executor(
+    *, workers: int | None = None, scheduler: str | None = None
+) -> Iterator[Executor]:
+    """A Dask executor on a running scheduler or a new ``LocalCluster`` (a context manager).
+
+    Parameters
+    ----------
+    workers : int, optional
+        Start a ``distributed.LocalCluster`` of this many single-threaded
+        worker processes.
+    scheduler : str, optional
+        The address of a running scheduler, ``tcp://HOST:PORT``.
+
+    Yields
+    ------
+    concurrent.futures.Executor
+        ``Client.get_executor()``; the client (and a cluster it started)
+        closes when the block ends.
+
+    Raises
+    ------
+    ImportError
+        Without ``distributed`` (``pip install distributed``).
+    ValueError
+        Unless exactly one of ``workers`` and ``scheduler`` is given.
+    """
+    if (workers is None) == (scheduler is None):
+        message = "give exactly one of workers= and scheduler="
+        raise ValueError(message)
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError as error:
+        message = "Dask sweeps need distributed: pip install distributed"
+        raise ImportError(message) from error
+    cluster = None
+    if scheduler is not None:
+        client = Client(scheduler)
+    else:
+        cluster = LocalCluster(
+            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
+        )
+        client = Client(cluster)
+    try:
+        yield client.get_executor()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def run_sweep(
+    tasks: list[EpisodeTask],
+    store: ResultStore,
+    *,
+    executor: Executor | None = None,
+    retries: int = 2,
+    progress: bool = False,
+    function: Callable[[EpisodeTask], dict[str, Any]] = run_task,
+) -> SweepSummary:
+    """Run the tasks that the store does not hold yet.
+
+    Parameters
+    ----------
+    tasks : list of EpisodeTask
+        The sweep.
+    store : ResultStore
+        Where results go (and what is already done).
+    executor : concurrent.futures.Executor, optional
+        Runs the tasks: a process pool, or a Dask ``Client.get_executor()``.
+        By default a process pool with one worker per core (spawned), shut
+        down at the end.
+    retries : int, default 2
+        Extra attempts for a task that raises.
+    progress : bool, default False
+        Show a progress bar with completed and failed counts and the time
+        left.
+    function : callable, default run_task
+        The task runner (tests substitute a failing one).
+
+    Returns
+    -------
+    SweepSummary
+        Counts and the wall time.
+    """
+    start = time.perf_counter()
+    done = store.done_keys()
+    pending = [task for task in tasks if task.key not in done]
+    own = executor is None
+    pool = _process_pool(None) if own else executor
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(pending), desc="episodes", unit="ep")
+    completed = failed = 0
+    try:
+        attempts: dict[str, int] = {}
+        futures: dict[Future[dict[str, Any]], EpisodeTask] = {}
+        for task in pending:
+            futures[pool.submit(function, task)] = task
+            attempts[task.key] = 1
+        while futures:
+            finished = next(as_completed(list(futures)))
+            task = futures.pop(finished)
+            try:
+                result = finished.result()
+            except Exception as error:
+                if attempts[task.key] <= retries:
+                    attempts[task.key] += 1
+                    futures[pool.submit(function, task)] = task
+                    continue
+                text = "".join(traceback.format_exception(error))
+                store.fail(task.key, task, text, attempts[task.key])
+                failed += 1
+            else:
+                store.record(task.key, result)
+                completed += 1
+            if bar is not None:
+                bar.update(1)
+                bar.set_postfix(completed=completed, failed=failed)
+    finally:
+        if bar is not None:
+            bar.close()
+        if own:
+            pool.shutdown(wait=True, cancel_futures=True)
+    return SweepSummary(
+        total=len(tasks),
+        skipped=len(tasks) - len(pending),
+        completed=completed,
+        failed=failed,
+        wall_time_s=time.perf_counter() - start,
+    )
+
+
+def bootstrap_interval(
+    costs: np.ndarray,
+    statistic: Callable[[np.ndarray], float],
+    *,
+    level: float = 0.9,
+    resamples: int = 2000,
+    seed: int = 0,
+) -> tuple[float, float]:
+    """A percentile bootstrap confidence interval of a statistic of episode costs.
+
+    Parameters
+    ----------
+    costs : ndarray of shape (E,)
+        Episode costs.
+    statistic : callable
+        ``statistic(costs (E,)) -> float``.
+    level : float, default 0.9
+        The interval's coverage.
+    resamples : int, default 2000
+        Bootstrap resamples.
+    seed : int, default 0
+        Seeds the resampling (the report is reproducible).
+
+    Returns
+    -------
+    low, high : float
+        The interval.
+    """
+    rng = np.random.default_rng(seed)
+    draws = rng.integers(0, costs.shape[0], size=(resamples, costs.shape[0]))
+    values = np.array([statistic(costs[row]) for row in draws])
+    tail = (1.0 - level) / 2.0
+    return float(np.quantile(values, tail)), float(np.quantile(values, 1.0 - tail))
