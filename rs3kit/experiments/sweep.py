@@ -19,6 +19,7 @@ import time
 import traceback
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass
 from multiprocessing import get_context
@@ -360,7 +361,8 @@ def run_sweep(
         By default a process pool with one worker per core (spawned), shut
         down at the end.
     retries : int, default 2
-        Extra attempts for a task that raises.
+        Extra attempts for a task that raises, or whose worker process dies
+        (the default pool is then restarted; Dask restarts its own workers).
     progress : bool, default False
         Show a progress bar with completed and failed counts and the time
         left.
@@ -394,6 +396,24 @@ def run_sweep(
             task = futures.pop(finished)
             try:
                 result = finished.result()
+            except BrokenProcessPool as error:
+                if not own:
+                    raise
+                # A worker died (a crash, not an exception): every task in
+                # flight is lost with it. Start a fresh pool and retry them.
+                lost = [task, *futures.values()]
+                futures.clear()
+                pool.shutdown(wait=False, cancel_futures=True)
+                pool = _process_pool(None)
+                text = "".join(traceback.format_exception(error))
+                for again in lost:
+                    if attempts[again.key] <= retries:
+                        attempts[again.key] += 1
+                        futures[pool.submit(function, again)] = again
+                    else:
+                        store.fail(again.key, again, text, attempts[again.key])
+                        failed += 1
+                continue
             except Exception as error:
                 if attempts[task.key] <= retries:
                     attempts[task.key] += 1

@@ -153,3 +153,43 @@ def test_reproduce_table1_and_report_end_to_end(
     (out / "table1" / "report.md").unlink()
     assert main(["report", str(out / "table1")]) == 0
     assert "| cartpole | 2.0 | MPPI | 1 |" in (out / "table1" / "report.md").read_text()
+
+
+def _crash_once(task: EpisodeTask) -> dict:
+    """Kill the worker process the first time a marked task runs (a crash, not a raise)."""
+    import os
+
+    marker = Path(os.environ["RS3KIT_TEST_MARKER"])
+    if task.seed == 1001 and task.method == "MPPI" and not marker.exists():
+        marker.write_text("crashed")
+        os._exit(1)
+    return {
+        "key": task.key,
+        "system": task.system,
+        "noise": task.noise,
+        "method": task.method,
+        "seed": task.seed,
+        "cost": float(task.seed),
+    }
+
+
+def test_a_crashed_worker_is_replaced_and_its_tasks_rerun(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from concurrent.futures import ProcessPoolExecutor
+    from multiprocessing import get_context
+
+    from rs3kit.experiments import sweep
+
+    # fork: the workers inherit this test module, so _crash_once pickles by reference.
+    monkeypatch.setattr(
+        sweep,
+        "_process_pool",
+        lambda workers: ProcessPoolExecutor(2, mp_context=get_context("fork")),
+    )
+    monkeypatch.setenv("RS3KIT_TEST_MARKER", str(tmp_path / "marker"))
+    store = ResultStore(tmp_path / "sweep")
+    summary = run_sweep(TASKS, store, function=_crash_once)
+    assert (tmp_path / "marker").exists()  # a worker really died
+    assert (summary.completed, summary.failed) == (len(TASKS), 0)
+    assert sorted(_costs(store)) == sorted(task.key for task in TASKS)
