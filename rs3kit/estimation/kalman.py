@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from filterpy.kalman import KalmanFilter as _FilterpyKF
 from filterpy.kalman import MerweScaledSigmaPoints
@@ -27,7 +29,42 @@ def _check_prior(prior: Belief) -> Belief:
     return prior
 
 
-class KalmanFilter(Estimator):
+class _FilterpyAdapter(Estimator):
+    """What the two adapters share: predict, update, the log likelihood, the belief."""
+
+    prior: Belief
+    _filter: Any
+
+    def _predict(self, u: FloatArray, rng: np.random.Generator) -> None:
+        self._filter.predict(u=u)
+
+    def _update(self, z: FloatArray, rng: np.random.Generator) -> None:
+        self._filter.update(z)
+        self.log_likelihood += float(self._filter.log_likelihood)
+
+    @property
+    def belief(self) -> Belief:
+        """The Gaussian posterior.
+
+        Returns
+        -------
+        Belief
+            ``N(x, P)`` of filterpy's filter (over ``[x, phi]`` where the
+            prior estimates parameters), with the prior's bounds.
+        """
+        covariance = np.asarray(self._filter.P, dtype=np.float64)
+        return Belief(
+            np.asarray(self._filter.x, dtype=np.float64).reshape(-1),
+            0.5 * (covariance + covariance.T),
+            self.prior.nx,
+            self.prior.parameters,
+            self.prior.estimated,
+            lower=self.prior.lower,
+            upper=self.prior.upper,
+        )
+
+
+class KalmanFilter(_FilterpyAdapter):
     """The Kalman filter of a linear-Gaussian model (filterpy's ``KalmanFilter``).
 
     Model: ``x' = A x + B (u + w_u) + w``, ``w ~ N(0, Q)``,
@@ -110,31 +147,8 @@ class KalmanFilter(Estimator):
         self._filter.P = self.prior.covariance.copy()
         self.log_likelihood = 0.0
 
-    def _predict(self, u: FloatArray, rng: np.random.Generator) -> None:
-        self._filter.predict(u=u)
 
-    def _update(self, z: FloatArray, rng: np.random.Generator) -> None:
-        self._filter.update(z)
-        self.log_likelihood += float(self._filter.log_likelihood)
-
-    @property
-    def belief(self) -> Belief:
-        """The Gaussian posterior.
-
-        Returns
-        -------
-        Belief
-            ``N(x, P)`` of filterpy's filter.
-        """
-        return Belief(
-            np.asarray(self._filter.x, dtype=np.float64).reshape(-1),
-            np.asarray(self._filter.P, dtype=np.float64),
-            self.nx,
-            self.prior.parameters,
-        )
-
-
-class UnscentedKalmanFilter(Estimator):
+class UnscentedKalmanFilter(_FilterpyAdapter):
     """An unscented Kalman filter over ``y = [x, phi]`` (filterpy's, Merwe sigma points).
 
     The transition is the model's step (parameters from ``y`` where the
@@ -234,30 +248,3 @@ class UnscentedKalmanFilter(Estimator):
     def _reset(self, rng: np.random.Generator) -> None:
         self._filter = self._new_filter()
         self.log_likelihood = 0.0
-
-    def _predict(self, u: FloatArray, rng: np.random.Generator) -> None:
-        self._filter.predict(u=u)
-
-    def _update(self, z: FloatArray, rng: np.random.Generator) -> None:
-        self._filter.update(z)
-        self.log_likelihood += float(self._filter.log_likelihood)
-
-    @property
-    def belief(self) -> Belief:
-        """The Gaussian posterior over the augmented state.
-
-        Returns
-        -------
-        Belief
-            ``N(y, P)`` of filterpy's filter, with the prior's bounds.
-        """
-        covariance = np.asarray(self._filter.P, dtype=np.float64)
-        return Belief(
-            np.asarray(self._filter.x, dtype=np.float64).reshape(-1),
-            0.5 * (covariance + covariance.T),
-            self.prior.nx,
-            self.prior.parameters,
-            self.prior.estimated,
-            lower=self.prior.lower,
-            upper=self.prior.upper,
-        )
