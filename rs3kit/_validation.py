@@ -20,6 +20,7 @@ __all__ = [
     "check_no_nan",
     "check_positive_int",
     "check_real",
+    "check_std",
     "check_time_steps",
     "check_weights",
 ]
@@ -327,3 +328,40 @@ def check_covariance(value: ArrayLike, size: int, name: str) -> FloatArray:
         message = f"{name} must be positive semi-definite"
         raise ValueError(message)
     return np.array(array, dtype=np.float64)
+
+
+def check_std(value: ArrayLike | None, size: int | None, name: str) -> FloatArray:
+    """Check a vector of standard deviations: finite and non-negative.
+
+    Parameters
+    ----------
+    value : array_like of shape (size,) or None
+        The standard deviations; ``None`` means zeros (needs ``size``).
+    size : int or None
+        The required length (any length when ``None``).
+    name : str
+        The argument's name, used in error messages.
+
+    Returns
+    -------
+    ndarray of shape (size,)
+        A float64 copy.
+
+    Raises
+    ------
+    ShapeError
+        If the shape is not ``(size,)``.
+    ValueError
+        If an entry is negative or not finite.
+    """
+    if value is None:
+        if size is None:
+            message = f"{name} needs a size when it is None"
+            raise ValueError(message)
+        return np.zeros(size)
+    array = as_array(value, name, ndim=1, shape=(size,)).copy()
+    check_finite(array, name)
+    if (array < 0).any():
+        message = f"{name} must be non-negative"
+        raise ValueError(message)
+    return array

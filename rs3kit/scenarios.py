@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rs3kit._validation import as_array, check_finite, check_positive_int
+from rs3kit._validation import as_array, check_finite, check_positive_int, check_std
 from rs3kit.estimation.base import Estimator
 
 __all__ = ["BeliefScenarios", "ControlNoise", "ScenarioSource", "Scenarios"]
@@ -80,15 +80,6 @@ class ScenarioSource(ABC):
         """
 
 
-def _check_std(std: ArrayLike) -> FloatArray:
-    array = as_array(std, "std", ndim=1, shape=(None,)).copy()
-    check_finite(array, "std")
-    if (array < 0).any():
-        message = "std must be non-negative"
-        raise ValueError(message)
-    return array
-
-
 def _noise(
     std: FloatArray, m: int, horizon: int, rng: np.random.Generator, n_candidates: int | None
 ) -> FloatArray:
@@ -117,7 +108,7 @@ class ControlNoise(ScenarioSource):
     """
 
     def __init__(self, std: ArrayLike, params: ArrayLike) -> None:
-        self.std = _check_std(std)
+        self.std = check_std(std, None, "std")
         self.params = as_array(params, "params", ndim=1, shape=(None,), min_size=0).copy()
         check_finite(self.params, "params")
 
@@ -193,7 +184,7 @@ class BeliefScenarios(ScenarioSource):
             message = f"estimator must be an Estimator, got {type(estimator).__name__}"
             raise TypeError(message)
         self.estimator = estimator
-        self.std = _check_std(std)
+        self.std = check_std(std, None, "std")
 
     def sample(
         self,

@@ -7,7 +7,7 @@ from abc import ABC, abstractmethod
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rs3kit._validation import as_array, check_finite
+from rs3kit._validation import as_array, check_finite, check_positive_int
 from rs3kit.estimation.belief import Belief
 from rs3kit.estimation.measurement import MeasurementModel
 
@@ -69,7 +69,7 @@ class Estimator(ABC):
         if not isinstance(measurement, MeasurementModel):
             message = f"measurement must be a MeasurementModel, got {type(measurement).__name__}"
             raise TypeError(message)
-        self.nu = int(nu)
+        self.nu = check_positive_int(nu, "nu")
         self.measurement = measurement
         self.log_likelihood = float("nan")
 

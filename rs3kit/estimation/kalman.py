@@ -10,7 +10,7 @@ from filterpy.kalman import MerweScaledSigmaPoints
 from filterpy.kalman import UnscentedKalmanFilter as _FilterpyUKF
 from numpy.typing import ArrayLike, NDArray
 
-from rs3kit._validation import as_array, check_covariance, check_finite, check_real
+from rs3kit._validation import as_array, check_covariance, check_finite, check_real, check_std
 from rs3kit.dynamics.base import Dynamics
 from rs3kit.estimation.base import Estimator
 from rs3kit.estimation.belief import Belief
@@ -131,9 +131,7 @@ class KalmanFilter(_FilterpyAdapter):
             self.nx,
             "process_covariance",
         )
-        std = np.zeros(self.nu) if control_noise is None else control_noise
-        std = as_array(std, "control_noise", ndim=1, shape=(self.nu,))
-        check_finite(std, "control_noise")
+        std = check_std(control_noise, self.nu, "control_noise")
         self.prior = prior
         self._filter = _FilterpyKF(dim_x=self.nx, dim_z=measurement.nz, dim_u=self.nu)
         self._filter.F = a.copy()

@@ -8,11 +8,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rs3kit._validation import (
-    as_array,
     check_covariance,
-    check_finite,
     check_positive_int,
     check_real,
+    check_std,
 )
 from rs3kit.dynamics.base import Dynamics
 from rs3kit.estimation.base import Estimator
@@ -157,16 +156,7 @@ class ParticleFilter(Estimator):
         )
         self._noise_factor = _matrix_sqrt(self.process_noise)
         self._noisy = bool(np.any(self.process_noise))
-        if control_noise is None:
-            self.control_noise = np.zeros(dynamics.nu)
-        else:
-            self.control_noise = as_array(
-                control_noise, "control_noise", ndim=1, shape=(dynamics.nu,)
-            ).copy()
-            check_finite(self.control_noise, "control_noise")
-            if (self.control_noise < 0).any():
-                message = "control_noise must be non-negative"
-                raise ValueError(message)
+        self.control_noise = check_std(control_noise, dynamics.nu, "control_noise")
         self.resampling = resampling
         self.ess_threshold = check_real(ess_threshold, "ess_threshold", low=0.0, high=1.0)
         self._particles: FloatArray | None = None

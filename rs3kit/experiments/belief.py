@@ -434,7 +434,7 @@ def make_belief_loop(
         distribution,
         Exponential(setup.kappa),
         CVaR(setup.gamma),
-        BeliefScenarios(estimator, np.maximum(noise, 0.0)),
+        BeliefScenarios(estimator, noise),
         setup.controller,
     )
     return model, controller, estimator

@@ -38,10 +38,16 @@ def test_gaussian_belief_samples_its_moments() -> None:
 
 
 def test_singular_gaussian_belief_is_deterministic_where_its_variance_is_zero() -> None:
-    belief = gaussian_prior(Pendulum(), [1.0, 2.0], [0.0, 0.0], {"m": (5.0, 4.0)})
-    x0, params = belief.sample(50, rng=np.random.default_rng(0))
-    np.testing.assert_array_equal(x0, np.tile([1.0, 2.0], (50, 1)))
-    assert params[:, 0].std() > 0 or params[:, 1].std() > 0 or params[:, 2].std() > 0
+    model = Pendulum()
+    belief = gaussian_prior(model, [1.0, 2.0], [0.0, 0.0], {"m": (5.0, 4.0)})
+    x0, params = belief.sample(5000, rng=np.random.default_rng(0))
+    np.testing.assert_array_equal(x0, np.tile([1.0, 2.0], (5000, 1)))
+    m = model.parameter_index("m")
+    assert params[:, m].std() == pytest.approx(2.0, rel=0.05)
+    others = [i for i in range(model.n_params) if i != m]
+    np.testing.assert_array_equal(
+        params[:, others], np.tile(model.nominal_parameters[others], (5000, 1))
+    )
 
 
 def test_particle_belief_moments_and_draws() -> None:
@@ -118,6 +124,17 @@ def test_unscented_filter_equals_the_kalman_filter_on_a_linear_model() -> None:
         np.testing.assert_allclose(ukf.belief.mean, kf.belief.mean, rtol=1e-8, atol=1e-10)
         np.testing.assert_allclose(ukf.belief.covariance, kf.belief.covariance, rtol=1e-7)
     assert ukf.log_likelihood == pytest.approx(kf.log_likelihood, rel=1e-8)
+
+
+def test_negative_control_noise_is_rejected_everywhere() -> None:
+    model = DoubleIntegrator(dim=1, dt=0.1)
+    a, b = model.linear_matrices()
+    prior = Belief(np.zeros(2), np.eye(2), 2, model.nominal_parameters)
+    sensor = LinearMeasurement([[1.0, 0.0]], [0.25])
+    with pytest.raises(ValueError, match="non-negative"):
+        KalmanFilter(a, b, sensor, prior, control_noise=[-1.0])
+    with pytest.raises(ValueError, match="non-negative"):
+        ParticleFilter(model, FullStateMeasurement([1.0, 1.0]), prior, 10, control_noise=[-1.0])
 
 
 def test_kalman_control_noise_enters_as_b_s_b() -> None:
