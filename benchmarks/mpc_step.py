@@ -42,7 +42,7 @@ def main() -> None:
         rs3 = float(np.median(times))
         model, rhs, _ = SYSTEMS[name]
         timer = mppi_timer(
-            model, rhs, setup.cost(), (config.n_samples, config.n_scenarios, config.horizon)
+            model, rhs, setup.cost(), (config.n_samples, config.n_scenarios, setup.horizon)
         )
         mppi = None
         if timer is not None:
@@ -53,9 +53,9 @@ def main() -> None:
                 timer()
                 samples.append(time.perf_counter() - start)
             mppi = float(np.median(samples))
-        budget = f"{config.n_samples}x{config.n_scenarios}x{config.horizon}x{config.iterations}"
+        budget = f"{config.n_samples}x{config.n_scenarios}x{setup.horizon}x{config.n_iterations}"
         ratio = "-" if mppi is None else f"{mppi / rs3:11.1f}x"
-        per_step = "-" if mppi is None else f"{mppi * config.iterations / rs3:16.1f}x"
+        per_step = "-" if mppi is None else f"{mppi * config.n_iterations / rs3:16.1f}x"
         mppi_text = "-" if mppi is None else f"{mppi * 1e3:13.1f}"
         print(f"{name:<10}{budget:>18}{rs3 * 1e3:13.2f}{mppi_text:>13}{ratio:>12}{per_step:>17}")
     print("(RS3: median warm step; real time needs < 50 ms for the pendulum at dt = 0.05)")

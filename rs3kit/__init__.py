@@ -3,26 +3,40 @@
 The public API is re-exported here; the subpackages hold one family each:
 :mod:`rs3kit.risk` (risk measures), :mod:`rs3kit.shape` (shape functions),
 :mod:`rs3kit.sampling` (sampling distributions), :mod:`rs3kit.search` (the
-RS3 update and driver), :mod:`rs3kit.dynamics`, :mod:`rs3kit.costs`,
+RS3 update, the iteration loop and the driver), :mod:`rs3kit.dynamics`, :mod:`rs3kit.costs`,
 :mod:`rs3kit.compile` (models and compiled rollouts), :mod:`rs3kit.systems`,
-:mod:`rs3kit.policies` (open-loop, linear-feedback and neural laws),
+:mod:`rs3kit.policies` (numeric and symbolic laws: open loop, linear feedback, neural),
 :mod:`rs3kit.mpc` (the controller), :mod:`rs3kit.estimation` (filters),
 :mod:`rs3kit.sim` (closed loop) and :mod:`rs3kit.testing` (contract checks).
 """
 
 from rs3kit.exceptions import ShapeError, StepSizeWarning
 from rs3kit.mpc import PolicyController, RS3Config, RS3Controller
-from rs3kit.policies import LinearFeedbackPolicy, NeuralPolicy, OpenLoopPolicy, Policy
+from rs3kit.policies import (
+    LinearFeedbackPolicy,
+    NeuralPolicy,
+    OpenLoopPolicy,
+    Policy,
+    SymbolicPolicy,
+)
 from rs3kit.risk import CVaR, Entropic, Expectation, MeanVariance, RiskMeasure, VaR, WorstCase
-from rs3kit.sampling import AdaptiveGaussian, Gaussian, SamplingDistribution, TruncatedGaussian
+from rs3kit.sampling import (
+    AdaptiveGaussian,
+    Gaussian,
+    SamplingDistribution,
+    TimeIndexedDistribution,
+    TruncatedGaussian,
+)
 from rs3kit.search import (
     ConstantSchedule,
     PowerSchedule,
     SearchConfig,
+    SearchIteration,
     SearchResult,
     StepSchedule,
     StochasticSearch,
     polyak_average,
+    run_search,
     search_step,
 )
 from rs3kit.shape import Exponential, Identity, ShapeFunction, Sigmoid
@@ -50,6 +64,7 @@ __all__ = [
     "RiskMeasure",
     "SamplingDistribution",
     "SearchConfig",
+    "SearchIteration",
     "SearchResult",
     "ShapeError",
     "ShapeFunction",
@@ -57,10 +72,13 @@ __all__ = [
     "StepSchedule",
     "StepSizeWarning",
     "StochasticSearch",
+    "SymbolicPolicy",
+    "TimeIndexedDistribution",
     "TruncatedGaussian",
     "VaR",
     "WorstCase",
     "__version__",
     "polyak_average",
+    "run_search",
     "search_step",
 ]

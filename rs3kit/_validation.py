@@ -284,6 +284,64 @@ def check_time_steps(time_steps: int | None, dim: int) -> int | None:
     return time_steps
 
 
+def check_model_dimensions(name: str, part: object, model: object) -> None:
+    """Check that a policy or rollout has the model's ``nx`` and ``nu``.
+
+    Parameters
+    ----------
+    name : str
+        What ``part`` is, for the message (``"policy"``, ``"rollout"``).
+    part, model : object
+        Objects with ``nx`` and ``nu`` attributes.
+
+    Raises
+    ------
+    ShapeError
+        If the dimensions differ.
+    """
+    ours = (part.nx, part.nu)  # type: ignore[attr-defined]
+    theirs = (model.nx, model.nu)  # type: ignore[attr-defined]
+    if ours != theirs:
+        message = (
+            f"the {name} is for nx={ours[0]}, nu={ours[1]}; "
+            f"the model has nx={theirs[0]}, nu={theirs[1]}"
+        )
+        raise ShapeError(message)
+
+
+def check_shift(steps: int, time_steps: int, dim: int) -> tuple[int, int]:
+    """Check the arguments of a shift of ``time_steps`` blocks of a length-``dim`` vector.
+
+    Parameters
+    ----------
+    steps : int
+        Blocks to drop, ``0 <= steps <= time_steps``.
+    time_steps : int
+        Number of blocks, a positive divisor of ``dim``.
+    dim : int
+        The vector's length ``D``.
+
+    Returns
+    -------
+    steps, time_steps : int
+        As given.
+
+    Raises
+    ------
+    ValueError
+        If ``time_steps`` does not divide ``dim`` or ``steps`` is out of range.
+    """
+    blocks = check_time_steps(time_steps, dim)
+    if blocks is None:
+        message = "time_steps must be an int, got None"
+        raise TypeError(message)
+    steps = check_positive_int(steps, "steps", minimum=0)
+    if steps > blocks:
+        message = f"steps must be <= time_steps={blocks}, got {steps}"
+        raise ValueError(message)
+    return steps, blocks
+
+
 def check_covariance(value: ArrayLike, size: int, name: str) -> FloatArray:
     """Check a covariance: variances ``(size,)`` or a matrix ``(size, size)``.
 

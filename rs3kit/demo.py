@@ -119,7 +119,7 @@ def solve_static_problem(
             n_samples=n_samples,
             n_iterations=n_iterations,
             step_size=PowerSchedule(1.0, offset=1.0, power=0.6),
-            polyak_start=n_iterations // 2,
+            polyak_from=0.5,
         ),
     )
     result = search.minimize(lambda eta: _costs(eta, xi), rng=rng)

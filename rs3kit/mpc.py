@@ -3,21 +3,33 @@
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rs3kit._validation import as_array, check_finite, check_positive_int, check_real
-from rs3kit.compile import compile_rollout
+from rs3kit._validation import (
+    as_array,
+    check_finite,
+    check_model_dimensions,
+    check_positive_int,
+)
+from rs3kit.compile import Rollout, compile_rollout
 from rs3kit.costs.base import Cost
-from rs3kit.dynamics.symbolic import SymbolicDynamics
+from rs3kit.dynamics.base import Dynamics
 from rs3kit.exceptions import ShapeError
 from rs3kit.policies.base import Policy
 from rs3kit.risk.base import RiskMeasure
-from rs3kit.sampling.base import SamplingDistribution
-from rs3kit.scenarios import ScenarioSource
-from rs3kit.search import ConstantSchedule, StepSchedule, polyak_average, search_step
+from rs3kit.sampling.base import SamplingDistribution, TimeIndexedDistribution
+from rs3kit.scenarios import Scenarios, ScenarioSource
+from rs3kit.search import (
+    ConstantSchedule,
+    SearchConfig,
+    SearchIteration,
+    StepSchedule,
+    run_search,
+)
 from rs3kit.shape.base import ShapeFunction
 
 __all__ = ["ActInfo", "PolicyController", "RS3Config", "RS3Controller"]
@@ -29,26 +41,32 @@ FloatArray = NDArray[np.float64]
 class RS3Config:
     r"""Settings of :class:`RS3Controller`.
 
+    The search settings have the names and meanings of
+    :class:`~rs3kit.search.SearchConfig` (:attr:`search` gives one); the
+    defaults differ where a warm-started solve of a few iterations wants
+    other ones (a constant step, averaging, the plan among the candidates).
+    The planning horizon is the policy's.
+
     Parameters
     ----------
-    horizon : int, default 10
-        Planning horizon ``T`` in steps.
     n_samples : int, default 256
         Candidates ``N`` per search iteration.
     n_scenarios : int, default 8
         Uncertainty scenarios ``M`` per candidate.
-    iterations : int, default 4
-        Search iterations ``K`` per control step.
+    n_iterations : int, default 4
+        Search iterations ``K`` per solve.
     first_iterations : int or None, default 40
         Iterations of the first solve of an episode (a cold start needs
-        more); ``None`` uses ``iterations``.
+        more); ``None`` uses ``n_iterations``.
     steps_per_solve : int, default 1
-        Control steps ``tau`` applied from one plan before the next solve.
+        Control steps ``tau`` applied from one plan before the next solve
+        (at most the policy's horizon).
     step_size : StepSchedule, default ``ConstantSchedule(1.0)``
         The step :math:`\alpha_k` of the search, restarted at every solve.
     polyak_from : float or None, default 0.5
-        Average the natural parameters of the iterates after this fraction of
-        a solve's iterations (the later ones); ``None`` turns averaging off.
+        Average the natural parameters of the iterates ``k >=
+        int(polyak_from * K)`` of a solve (the later ones); ``None`` turns
+        averaging off.
     common_random_numbers : bool, default True
         Score every candidate on the same noise (``(M, T, nu)``); else draw
         independent noise per candidate (``(N, M, T, nu)``).
@@ -59,14 +77,13 @@ class RS3Config:
 
     Examples
     --------
-    >>> RS3Config(horizon=20, n_samples=512).n_scenarios
-    8
+    >>> RS3Config(n_samples=512).search.n_iterations
+    4
     """
 
-    horizon: int = 10
     n_samples: int = 256
     n_scenarios: int = 8
-    iterations: int = 4
+    n_iterations: int = 4
     first_iterations: int | None = 40
     steps_per_solve: int = 1
     step_size: StepSchedule = field(default_factory=lambda: ConstantSchedule(1.0))
@@ -76,20 +93,24 @@ class RS3Config:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        """Validate the settings."""
-        for name in ("horizon", "n_samples", "n_scenarios", "iterations", "steps_per_solve"):
+        """Validate the settings (the search ones as :class:`SearchConfig` does)."""
+        _ = self.search
+        for name in ("n_scenarios", "steps_per_solve"):
             check_positive_int(getattr(self, name), name)
         if self.first_iterations is not None:
             check_positive_int(self.first_iterations, "first_iterations")
-        if self.steps_per_solve > self.horizon:
-            message = f"steps_per_solve={self.steps_per_solve} exceeds the horizon {self.horizon}"
-            raise ValueError(message)
-        if not isinstance(self.step_size, StepSchedule):
-            message = "step_size must be a StepSchedule"
-            raise TypeError(message)
-        if self.polyak_from is not None:
-            check_real(self.polyak_from, "polyak_from", low=0.0, high=1.0, high_open=True)
         check_positive_int(self.seed, "seed", minimum=0)
+
+    @property
+    def search(self) -> SearchConfig:
+        """The search settings of a solve after the first, as a :class:`SearchConfig`."""
+        return SearchConfig(
+            n_samples=self.n_samples,
+            n_iterations=self.n_iterations,
+            step_size=self.step_size,
+            polyak_from=self.polyak_from,
+            include_mean=self.include_mean,
+        )
 
 
 @dataclass(frozen=True)
@@ -118,25 +139,29 @@ class ActInfo:
 class RS3Controller:
     """Risk-sensitive stochastic search as model predictive control.
 
-    At each solve the controller draws ``N`` candidate policy parameters from
-    its sampling distribution, scores each by the risk of its ``M`` scenario
-    costs (rolled out by the compiled kernel), updates the distribution with
-    the RS3 step and repeats ``K`` times; it applies the Polyak-averaged
-    plan's first ``tau`` controls, shifts the distribution by ``tau`` with
-    the tail re-initialised (the paper's shift operator), and warm-starts the
-    next solve from it.
+    At each solve the controller runs the search loop
+    (:func:`~rs3kit.search.run_search`): it draws ``N`` candidate policy
+    parameters from its sampling distribution, scores each by the risk of
+    its ``M`` scenario costs (from the rollout), updates the distribution
+    with the RS3 step and repeats ``K`` times; it applies the
+    Polyak-averaged plan's first ``tau`` controls and, for a time-indexed
+    policy, shifts the distribution by ``tau`` with the tail re-initialised
+    (the paper's shift operator) to warm-start the next solve.
 
     Parameters
     ----------
-    dynamics : SymbolicDynamics
-        The controller's model.
+    dynamics : Dynamics
+        The controller's model: symbolic (CasADi, compiled into fast
+        kernels) or numeric (its ``_step`` called once per time step on all
+        ``N x M`` states).
     cost : Cost
         The trajectory cost over the horizon.
     policy : Policy
-        The parameterised control law (its horizon must be the config's).
+        The parameterised control law; its horizon is the planning horizon.
     distribution : SamplingDistribution
-        The initial sampling distribution over the policy's parameters; for a
-        time-indexed policy it must be time-indexed with the same horizon.
+        The initial sampling distribution over the policy's parameters; a
+        :class:`~rs3kit.sampling.TimeIndexedDistribution` for a
+        time-indexed policy (it must shift).
     shape : ShapeFunction
         Weights the candidates by their risk.
     risk : RiskMeasure
@@ -145,6 +170,26 @@ class RS3Controller:
         Draws initial states, parameters and noise.
     config : RS3Config, optional
         The settings.
+    rollout : Rollout, optional
+        The batched rollout to score candidates with (anything that follows
+        the :class:`~rs3kit.compile.Rollout` protocol, with the policy's
+        horizon); by default ``compile_rollout(dynamics, cost,
+        policy.horizon, policy=policy)``, the fastest built-in.
+    callback : callable, optional
+        Called with a :class:`~rs3kit.search.SearchIteration` after every
+        search iteration of every solve.
+
+    Raises
+    ------
+    TypeError
+        If a component is not of its kind, or a time-indexed policy comes
+        with a distribution that cannot shift.
+    ShapeError
+        If the dimensions of the model, policy, distribution or rollout
+        disagree.
+    ValueError
+        If ``steps_per_solve`` exceeds the horizon or the rollout's horizon
+        is not the policy's.
 
     Examples
     --------
@@ -154,19 +199,16 @@ class RS3Controller:
     >>> from rs3kit.policies import OpenLoopPolicy
     >>> from rs3kit.scenarios import ControlNoise
     >>> from rs3kit.systems import Pendulum
-    >>> model, config = Pendulum(), RS3Config(horizon=10, n_samples=64, first_iterations=4)
-    >>> T = config.horizon
+    >>> model, T = Pendulum(), 10
     >>> controller = RS3Controller(
     ...     model,
     ...     QuadraticCost([3.0, 0.01], [0.01], [0.0, 0.0], angles=(0,)),
     ...     OpenLoopPolicy(2, 1, T),
-    ...     TruncatedGaussian(
-    ...         np.zeros(T), np.full(T, 4.0), np.full(T, -10.0), np.full(T, 10.0), time_steps=T
-    ...     ),
+    ...     TruncatedGaussian(np.zeros(T), np.full(T, 4.0), np.full(T, -10.0), np.full(T, 10.0)),
     ...     Exponential(0.1),
     ...     CVaR(0.9),
     ...     ControlNoise(std=[1.0], params=model.nominal_parameters),
-    ...     config,
+    ...     RS3Config(n_samples=64, first_iterations=4),
     ... )
     >>> u, info = controller.act(np.array([np.pi, 0.0]))
     >>> u.shape, info.iterations
@@ -175,7 +217,7 @@ class RS3Controller:
 
     def __init__(
         self,
-        dynamics: SymbolicDynamics,
+        dynamics: Dynamics,
         cost: Cost,
         policy: Policy,
         distribution: SamplingDistribution,
@@ -183,41 +225,69 @@ class RS3Controller:
         risk: RiskMeasure,
         scenarios: ScenarioSource,
         config: RS3Config | None = None,
+        *,
+        rollout: Rollout | None = None,
+        callback: Callable[[SearchIteration], None] | None = None,
     ) -> None:
         self.config = RS3Config() if config is None else config
         for name, value, kind in (
+            ("dynamics", dynamics, Dynamics),
+            ("cost", cost, Cost),
             ("policy", policy, Policy),
             ("distribution", distribution, SamplingDistribution),
             ("shape", shape, ShapeFunction),
             ("risk", risk, RiskMeasure),
             ("scenarios", scenarios, ScenarioSource),
+            ("config", self.config, RS3Config),
         ):
             if not isinstance(value, kind):
                 message = f"{name} must be a {kind.__name__}, got {type(value).__name__}"
                 raise TypeError(message)
-        if policy.horizon != self.config.horizon:
-            message = (
-                f"the policy's horizon {policy.horizon} is not the config's {self.config.horizon}"
-            )
-            raise ValueError(message)
+        check_model_dimensions("policy", policy, dynamics)
         if distribution.dim != policy.dim:
             message = f"the distribution has dimension {distribution.dim}, the policy {policy.dim}"
             raise ShapeError(message)
-        if policy.time_indexed and distribution.time_steps != policy.horizon:
+        if policy.time_indexed and not isinstance(distribution, TimeIndexedDistribution):
             message = (
-                f"a time-indexed policy needs a distribution with time_steps={policy.horizon}, "
-                f"got {distribution.time_steps}"
+                f"a time-indexed policy needs a distribution that shifts (a "
+                f"TimeIndexedDistribution), got {type(distribution).__name__}"
+            )
+            raise TypeError(message)
+        if self.config.steps_per_solve > policy.horizon:
+            message = (
+                f"steps_per_solve={self.config.steps_per_solve} exceeds the policy's "
+                f"horizon {policy.horizon}"
             )
             raise ValueError(message)
+        if rollout is None:
+            rollout = compile_rollout(dynamics, cost, policy.horizon, policy=policy)
+        elif not isinstance(rollout, Rollout):
+            message = (
+                "rollout must follow the Rollout protocol (a call (x0, params, blocks, "
+                f"noise) -> costs and horizon, nx, nu), got {type(rollout).__name__}"
+            )
+            raise TypeError(message)
+        if rollout.horizon != policy.horizon:
+            message = (
+                f"the rollout's horizon {rollout.horizon} is not the policy's {policy.horizon}"
+            )
+            raise ValueError(message)
+        check_model_dimensions("rollout", rollout, dynamics)
         self.dynamics = dynamics
         self.cost = cost
         self.policy = policy
         self.shape = shape
         self.risk = risk
         self.scenarios = scenarios
+        self.rollout = rollout
+        self.callback = callback
         self._initial_distribution = distribution
-        self._rollout = compile_rollout(dynamics, cost, self.config.horizon, policy=policy)
         self.reset()
+
+    @property
+    def horizon(self) -> int:
+        """The planning horizon ``T``: the policy's."""
+        return self.policy.horizon
 
     def reset(self, seed: int | np.random.SeedSequence | None = None) -> None:
         """Start a new episode: the initial distribution, a fresh generator.
@@ -263,7 +333,8 @@ class RS3Controller:
         solved, iterations, risk = False, 0, float("nan")
         if self.plan_ is None or self._since_solve >= self.config.steps_per_solve:
             if self.plan_ is not None and self.policy.time_indexed:
-                self.distribution_ = self.distribution_.shift(self._since_solve)
+                shiftable: TimeIndexedDistribution = self.distribution_  # type: ignore[assignment]
+                self.distribution_ = shiftable.shift(self._since_solve, self.horizon)
             iterations, risk = self._solve(x)
             solved = True
             self._since_solve = 0
@@ -281,45 +352,44 @@ class RS3Controller:
     def _solve(self, x: FloatArray) -> tuple[int, float]:
         """Run the search from state ``x``; store the plan; return iterations and risk."""
         config = self.config
-        iterations = config.iterations
+        search = config.search
         if self._solves == 0 and config.first_iterations is not None:
-            iterations = config.first_iterations
-        start_average = None if config.polyak_from is None else int(config.polyak_from * iterations)
-        distribution = self.distribution_
-        average, count = None, 0
-        scenarios = None
-        for k in range(iterations):
-            eta = distribution.sample(config.n_samples, rng=self._rng)
-            if config.include_mean:
-                eta[0] = distribution.mean
+            search = replace(search, n_iterations=config.first_iterations)
+        drawn: list[Scenarios] = []
+
+        def evaluate(eta: FloatArray) -> tuple[FloatArray, FloatArray | None]:
             scenarios = self.scenarios.sample(
                 x,
                 config.n_scenarios,
-                config.horizon,
+                self.horizon,
                 rng=self._rng,
                 n_candidates=None if config.common_random_numbers else config.n_samples,
             )
-            costs = self._rollout(
+            drawn[:] = [scenarios]
+            costs = self.rollout(
                 scenarios.x0, scenarios.params, self.policy.blocks(eta), scenarios.noise
             )
-            values = self.risk(costs, scenarios.weights)
-            distribution = search_step(distribution, eta, values, self.shape, config.step_size(k))
-            if start_average is not None and k >= start_average:
-                average = polyak_average(average, distribution.natural_parameters, count)
-                count += 1
-        if average is not None:
-            distribution = distribution.with_natural_parameters(average)
-        self.distribution_ = distribution
-        self.plan_ = distribution.mean.copy()
+            return costs, scenarios.weights
+
+        result = run_search(
+            self.distribution_,
+            evaluate,
+            self.risk,
+            self.shape,
+            search,
+            rng=self._rng,
+            callback=self.callback,
+        )
+        self.distribution_ = result.averaged
+        self.plan_ = result.averaged.mean.copy()
         self._solves += 1
-        risk = float("nan")
-        if scenarios is not None:
-            noise = scenarios.noise if scenarios.noise.ndim == 3 else scenarios.noise[0]
-            plan_costs = self._rollout(
-                scenarios.x0, scenarios.params, self.policy.blocks(self.plan_[None]), noise
-            )
-            risk = float(self.risk(plan_costs, scenarios.weights)[0])
-        return iterations, risk
+        scenarios = drawn[0]
+        noise = scenarios.noise if scenarios.noise.ndim == 3 else scenarios.noise[0]
+        plan_costs = self.rollout(
+            scenarios.x0, scenarios.params, self.policy.blocks(self.plan_[None]), noise
+        )
+        risk = float(self.risk(plan_costs, scenarios.weights)[0])
+        return search.n_iterations, risk
 
 
 class PolicyController:

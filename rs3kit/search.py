@@ -1,12 +1,29 @@
-"""The GASS/RS3 search update and a stochastic-search driver.
+r"""The GASS/RS3 search: the update, the iteration loop and a stochastic-search driver.
 
 One iteration of RS3 (the paper's eqs. ``update_law1``--``update_law2`` and
 Algorithm 2): sample ``N`` candidates from the sampling distribution, score
 each by the risk of its ``M`` scenario costs, weight the candidates with the
 shape function, and step the natural parameters along the search gradient.
-:func:`search_step` is that update as a pure function;
-:class:`StochasticSearch` repeats it on a black-box objective, with a
-step-size schedule and Polyak averaging.
+:func:`search_step` is that update as a pure function; :func:`run_search`
+is the loop of ``K`` iterations with a step-size schedule and Polyak
+averaging, written once: :class:`StochasticSearch` runs it on a black-box
+objective and :class:`~rs3kit.RS3Controller` at every solve of the MPC.
+
+Where the code departs from the paper's literal equations, and why:
+
+- The step is along the natural gradient :math:`F(\theta)^{-1} g`, not the
+  plain gradient :math:`g` of eq. ``update_law2``
+  (:meth:`SamplingDistribution.step
+  <rs3kit.sampling.SamplingDistribution.step>`): it moves the mean
+  statistics by :math:`\alpha g` whatever the scale of :math:`\theta`, so
+  one step size serves every sampling variance, and a unit step with a
+  fixed-covariance Gaussian and an exponential shape is MPPI's update.
+- The MPC's default step is constant (``ConstantSchedule(1.0)``), outside
+  the stochastic-approximation conditions the paper states: a solve runs a
+  few iterations (``K = 4``) from a warm start, so a decreasing schedule
+  would only shrink steps that never converge anyway; the offline search
+  (:class:`SearchConfig`) defaults to ``PowerSchedule(1, 1, 0.75)``, which
+  meets them.
 """
 
 from __future__ import annotations
@@ -29,10 +46,12 @@ __all__ = [
     "ConstantSchedule",
     "PowerSchedule",
     "SearchConfig",
+    "SearchIteration",
     "SearchResult",
     "StepSchedule",
     "StochasticSearch",
     "polyak_average",
+    "run_search",
     "search_step",
 ]
 
@@ -247,7 +266,10 @@ def polyak_average(average: ArrayLike | None, theta: ArrayLike, count: int) -> F
 
 @dataclass(frozen=True)
 class SearchConfig:
-    r"""Settings of :class:`StochasticSearch`.
+    r"""Settings of the search loop (:func:`run_search`, :class:`StochasticSearch`).
+
+    :class:`~rs3kit.RS3Config` holds the same settings under the same names
+    for the MPC, with defaults for a warm-started solve.
 
     Parameters
     ----------
@@ -256,17 +278,17 @@ class SearchConfig:
     n_iterations : int, default 50
         Iterations ``K``.
     step_size : StepSchedule, default ``PowerSchedule(1.0, offset=1.0, power=0.75)``
-        The step schedule :math:`\alpha_k`.
-    polyak_start : int or None, default None
-        Average the natural parameters of the iterates after updates
-        ``polyak_start, ..., K - 1`` (Polyak averaging over the later
-        iterates); ``None`` turns averaging off.
+        The step schedule :math:`\alpha_k`, ``k = 0, ..., K - 1``.
+    polyak_from : float or None, default None
+        Average the natural parameters of the iterates after the updates
+        ``k >= int(polyak_from * K)`` (Polyak averaging over the later
+        iterates), a fraction in ``[0, 1)``; ``None`` turns averaging off.
     include_mean : bool, default False
         Replace the first candidate of every iteration by the current mean.
 
     Examples
     --------
-    >>> SearchConfig(n_samples=128, n_iterations=20, polyak_start=10).n_samples
+    >>> SearchConfig(n_samples=128, n_iterations=20, polyak_from=0.5).n_samples
     128
     """
 
@@ -275,7 +297,7 @@ class SearchConfig:
     step_size: StepSchedule = field(
         default_factory=lambda: PowerSchedule(1.0, offset=1.0, power=0.75)
     )
-    polyak_start: int | None = None
+    polyak_from: float | None = None
     include_mean: bool = False
 
     def __post_init__(self) -> None:
@@ -283,21 +305,46 @@ class SearchConfig:
         check_positive_int(self.n_samples, "n_samples")
         check_positive_int(self.n_iterations, "n_iterations")
         if not isinstance(self.step_size, StepSchedule):
-            message = "step_size must be a StepSchedule (PowerSchedule, ConstantSchedule, ...)"
+            message = (
+                "step_size must be a StepSchedule (PowerSchedule, ConstantSchedule, ...), "
+                f"got {type(self.step_size).__name__}"
+            )
             raise TypeError(message)
-        if self.polyak_start is not None:
-            check_positive_int(self.polyak_start, "polyak_start", minimum=0)
-            if self.polyak_start >= self.n_iterations:
-                message = (
-                    f"polyak_start={self.polyak_start} must be below "
-                    f"n_iterations={self.n_iterations}"
-                )
-                raise ValueError(message)
+        if self.polyak_from is not None:
+            check_real(self.polyak_from, "polyak_from", low=0.0, high=1.0, high_open=True)
+        if not isinstance(self.include_mean, bool):
+            message = f"include_mean must be a bool, got {type(self.include_mean).__name__}"
+            raise TypeError(message)
+
+
+@dataclass(frozen=True)
+class SearchIteration:
+    r"""What a search callback receives after each iteration (for logging and plots).
+
+    Parameters
+    ----------
+    iteration : int
+        The iteration ``k``, counted from 0.
+    step_size : float
+        The step :math:`\alpha_k` it took.
+    best_risk, median_risk, worst_risk : float
+        The lowest, median and highest risk of its ``N`` candidates (``+inf``
+        for diverged ones).
+    distribution : SamplingDistribution
+        The distribution after the step (before Polyak averaging).
+    """
+
+    iteration: int
+    step_size: float
+    best_risk: float
+    median_risk: float
+    worst_risk: float
+    distribution: SamplingDistribution
 
 
 @dataclass(frozen=True)
 class SearchResult:
-    """What :meth:`StochasticSearch.minimize` found.
+    """What a search found (:func:`run_search`, :meth:`StochasticSearch.minimize`).
 
     Parameters
     ----------
@@ -319,6 +366,113 @@ class SearchResult:
     best_parameters: FloatArray
     best_risk: float
     risk_history: FloatArray
+
+
+def _check_component(name: str, value: object, kind: type) -> None:
+    """Raise :class:`TypeError` naming ``name`` unless ``value`` is a ``kind``."""
+    if not isinstance(value, kind):
+        message = f"{name} must be a {kind.__name__}, got {type(value).__name__}"
+        raise TypeError(message)
+
+
+def run_search(
+    distribution: SamplingDistribution,
+    evaluate: Callable[[FloatArray], tuple[ArrayLike, ArrayLike | None]],
+    risk: RiskMeasure,
+    shape: ShapeFunction,
+    config: SearchConfig,
+    *,
+    rng: np.random.Generator,
+    callback: Callable[[SearchIteration], None] | None = None,
+) -> SearchResult:
+    """The RS3 iteration loop: the one implementation behind the search and the MPC.
+
+    Each of ``K = config.n_iterations`` iterations draws ``N`` candidates
+    (the first one the current mean if ``config.include_mean``), gets their
+    scenario costs from ``evaluate``, reduces each row with the risk
+    measure, takes :func:`search_step` with ``config.step_size(k)`` and
+    folds the new natural parameters into the Polyak average from
+    ``int(config.polyak_from * K)`` on.
+
+    Parameters
+    ----------
+    distribution : SamplingDistribution
+        The initial distribution over parameter vectors ``(D,)``.
+    evaluate : callable
+        ``evaluate(eta)`` maps candidates ``(N, D)`` to ``(costs,
+        weights)``: costs ``(N, M)``, each candidate on the same ``M``
+        scenarios, and the scenarios' probabilities ``(M,)`` (or ``None``
+        for ``1 / M`` each). It is called once per iteration, after the
+        candidates are drawn from ``rng``, and may draw new scenarios.
+    risk : RiskMeasure
+        Reduces each candidate's scenario costs to one value.
+    shape : ShapeFunction
+        Turns risks into candidate weights.
+    config : SearchConfig
+        Iterations, samples, step schedule, averaging.
+    rng : numpy.random.Generator
+        Draws the candidates.
+    callback : callable, optional
+        Called with a :class:`SearchIteration` after every iteration.
+
+    Returns
+    -------
+    SearchResult
+        The final and averaged distributions, the best candidate and the
+        risk history.
+
+    Raises
+    ------
+    ShapeError
+        If ``evaluate`` returns costs that are not ``(N, M)``.
+    """
+    _check_component("distribution", distribution, SamplingDistribution)
+    _check_component("risk", risk, RiskMeasure)
+    _check_component("shape", shape, ShapeFunction)
+    _check_component("config", config, SearchConfig)
+    n_samples, n_iterations = config.n_samples, config.n_iterations
+    start = None if config.polyak_from is None else int(config.polyak_from * n_iterations)
+    history = np.empty((n_iterations, n_samples))
+    best_risk, best_parameters = np.inf, distribution.mean.copy()
+    average, count = None, 0
+    for k in range(n_iterations):
+        eta = distribution.sample(n_samples, rng=rng)
+        if config.include_mean:
+            eta[0] = distribution.mean
+        raw_costs, weights = evaluate(eta)
+        costs = as_array(raw_costs, "evaluate(eta) costs", ndim=2, shape=(None, None))
+        if costs.shape[0] != n_samples:
+            message = f"evaluate(eta) must return costs (N={n_samples}, M), got {costs.shape}"
+            raise ShapeError(message)
+        values = risk(costs, weights)
+        history[k] = values
+        best = int(np.argmin(values))
+        if values[best] < best_risk:
+            best_risk, best_parameters = float(values[best]), eta[best].copy()
+        alpha = config.step_size(k)
+        distribution = search_step(distribution, eta, values, shape, alpha)
+        if start is not None and k >= start:
+            average = polyak_average(average, distribution.natural_parameters, count)
+            count += 1
+        if callback is not None:
+            callback(
+                SearchIteration(
+                    iteration=k,
+                    step_size=alpha,
+                    best_risk=float(values[best]),
+                    median_risk=float(np.median(values)),
+                    worst_risk=float(values.max()),
+                    distribution=distribution,
+                )
+            )
+    averaged = distribution if average is None else distribution.with_natural_parameters(average)
+    return SearchResult(
+        distribution=distribution,
+        averaged=averaged,
+        best_parameters=best_parameters,
+        best_risk=best_risk,
+        risk_history=history,
+    )
 
 
 class StochasticSearch:
@@ -346,7 +500,7 @@ class StochasticSearch:
     ...     Gaussian(np.zeros(1), np.full(1, 0.1)),
     ...     CVaR(0.9),
     ...     Exponential(2.0),
-    ...     SearchConfig(n_samples=32, n_iterations=100, polyak_start=50),
+    ...     SearchConfig(n_samples=32, n_iterations=100, polyak_from=0.5),
     ... )
     >>> result = search.minimize(lambda eta: (eta - xi) ** 2, rng=np.random.default_rng(0))
     >>> result.averaged.mean.round(1)  # the mean-optimal answer would be 1.0
@@ -360,18 +514,14 @@ class StochasticSearch:
         shape: ShapeFunction,
         config: SearchConfig | None = None,
     ) -> None:
-        for name, value, kind in (
-            ("distribution", distribution, SamplingDistribution),
-            ("risk", risk, RiskMeasure),
-            ("shape", shape, ShapeFunction),
-        ):
-            if not isinstance(value, kind):
-                message = f"{name} must be a {kind.__name__}, got {type(value).__name__}"
-                raise TypeError(message)
+        _check_component("distribution", distribution, SamplingDistribution)
+        _check_component("risk", risk, RiskMeasure)
+        _check_component("shape", shape, ShapeFunction)
         self.distribution = distribution
         self.risk = risk
         self.shape = shape
         self.config = SearchConfig() if config is None else config
+        _check_component("config", self.config, SearchConfig)
 
     def minimize(
         self,
@@ -379,6 +529,7 @@ class StochasticSearch:
         *,
         rng: np.random.Generator,
         scenario_weights: ArrayLike | None = None,
+        callback: Callable[[SearchIteration], None] | None = None,
     ) -> SearchResult:
         """Run the search.
 
@@ -392,6 +543,8 @@ class StochasticSearch:
             Draws the candidates.
         scenario_weights : array_like of shape (M,), optional
             Probabilities of the scenarios, passed to the risk measure.
+        callback : callable, optional
+            Called with a :class:`SearchIteration` after every iteration.
 
         Returns
         -------
@@ -404,36 +557,12 @@ class StochasticSearch:
         ShapeError
             If ``evaluate`` returns costs that are not ``(N, M)``.
         """
-        config = self.config
-        n_samples = config.n_samples
-        distribution = self.distribution
-        history = np.empty((config.n_iterations, n_samples))
-        best_risk, best_parameters = np.inf, distribution.mean.copy()
-        average, count = None, 0
-        for k in range(config.n_iterations):
-            eta = distribution.sample(n_samples, rng=rng)
-            if config.include_mean:
-                eta[0] = distribution.mean
-            costs = as_array(evaluate(eta), "evaluate(eta)", ndim=2, shape=(None, None))
-            if costs.shape[0] != n_samples:
-                message = f"evaluate(eta) must return costs (N={n_samples}, M), got {costs.shape}"
-                raise ShapeError(message)
-            risk = self.risk(costs, scenario_weights)
-            history[k] = risk
-            best = int(np.argmin(risk))
-            if risk[best] < best_risk:
-                best_risk, best_parameters = float(risk[best]), eta[best].copy()
-            distribution = search_step(distribution, eta, risk, self.shape, config.step_size(k))
-            if config.polyak_start is not None and k >= config.polyak_start:
-                average = polyak_average(average, distribution.natural_parameters, count)
-                count += 1
-        averaged = (
-            distribution if average is None else distribution.with_natural_parameters(average)
-        )
-        return SearchResult(
-            distribution=distribution,
-            averaged=averaged,
-            best_parameters=best_parameters,
-            best_risk=best_risk,
-            risk_history=history,
+        return run_search(
+            self.distribution,
+            lambda eta: (evaluate(eta), scenario_weights),
+            self.risk,
+            self.shape,
+            self.config,
+            rng=rng,
+            callback=callback,
         )

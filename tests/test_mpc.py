@@ -12,9 +12,11 @@ from rs3kit import (
     OpenLoopPolicy,
     RS3Config,
     RS3Controller,
+    SamplingDistribution,
     ShapeError,
     TruncatedGaussian,
 )
+from rs3kit.compile import compile_rollout
 from rs3kit.costs import QuadraticCost
 from rs3kit.experiments import make_controller, pendulum_setup, run_episode
 from rs3kit.scenarios import ControlNoise
@@ -36,11 +38,11 @@ def test_closed_loop_cost_is_within_five_percent_of_lqr() -> None:
         model,
         cost,
         OpenLoopPolicy(2, 1, horizon),
-        Gaussian(np.zeros(horizon), np.full(horizon, 0.25), time_steps=horizon),
+        Gaussian(np.zeros(horizon), np.full(horizon, 0.25)),
         Exponential(20.0),
         Expectation(),
         ControlNoise(std=[0.0], params=model.nominal_parameters),
-        RS3Config(horizon=horizon, n_samples=512, n_scenarios=1, iterations=8, first_iterations=60),
+        RS3Config(n_samples=512, n_scenarios=1, n_iterations=8, first_iterations=60),
     )
     trajectory = simulate(model, controller, cost, x0, 60, rng=np.random.default_rng(0))
     # Beyond 60 steps the LQR cost-to-go of the remaining state is counted by g.
@@ -51,7 +53,7 @@ def test_closed_loop_cost_is_within_five_percent_of_lqr() -> None:
 
 def test_pendulum_swings_up_under_control_noise() -> None:
     setup = pendulum_setup(noise=1.0)
-    small = RS3Config(horizon=10, n_samples=128, n_scenarios=4, iterations=2, first_iterations=20)
+    small = RS3Config(n_samples=128, n_scenarios=4, n_iterations=2, first_iterations=20)
     from dataclasses import replace
 
     setup = replace(setup, controller=small)
@@ -69,7 +71,7 @@ def test_fixed_seed_gives_bit_identical_runs() -> None:
     from dataclasses import replace
 
     setup = replace(
-        setup, steps=20, controller=RS3Config(horizon=8, n_samples=64, first_iterations=5)
+        setup, steps=20, horizon=8, controller=RS3Config(n_samples=64, first_iterations=5)
     )
     first = run_episode(setup, make_controller(setup), 7)
     second = run_episode(setup, make_controller(setup), 7)
@@ -82,9 +84,7 @@ def test_fixed_seed_gives_bit_identical_runs() -> None:
 def test_act_diagnostics_shift_and_warm_start() -> None:
     model = Pendulum()
     horizon = 6
-    config = RS3Config(
-        horizon=horizon, n_samples=32, iterations=2, first_iterations=3, steps_per_solve=2
-    )
+    config = RS3Config(n_samples=32, n_iterations=2, first_iterations=3, steps_per_solve=2)
     controller = RS3Controller(
         model,
         QuadraticCost([3.0, 0.01], [0.01], [0.0, 0.0], angles=(0,)),
@@ -94,7 +94,6 @@ def test_act_diagnostics_shift_and_warm_start() -> None:
             np.full(horizon, 4.0),
             np.full(horizon, -10.0),
             np.full(horizon, 10.0),
-            time_steps=horizon,
         ),
         Exponential(1.0),
         CVaR(0.9),
@@ -135,29 +134,48 @@ def test_bad_configurations() -> None:
         "dynamics": model,
         "cost": QuadraticCost([1.0, 1.0], [1.0], [0.0, 0.0]),
         "policy": OpenLoopPolicy(2, 1, 5),
-        "distribution": Gaussian(np.zeros(5), np.ones(5), time_steps=5),
+        "distribution": Gaussian(np.zeros(5), np.ones(5)),
         "shape": Exponential(1.0),
         "risk": CVaR(0.9),
         "scenarios": ControlNoise(std=[1.0], params=model.nominal_parameters),
     }
-    with pytest.raises(ValueError, match="horizon"):
-        RS3Controller(**pieces, config=RS3Config(horizon=6))
     with pytest.raises(ShapeError, match="dimension"):
-        RS3Controller(
-            **{**pieces, "distribution": Gaussian(np.zeros(4), np.ones(4), time_steps=4)},
-            config=RS3Config(horizon=5),
-        )
-    with pytest.raises(ValueError, match="time_steps"):
-        RS3Controller(
-            **{**pieces, "distribution": Gaussian(np.zeros(5), np.ones(5))},
-            config=RS3Config(horizon=5),
-        )
+        RS3Controller(**{**pieces, "distribution": Gaussian(np.zeros(4), np.ones(4))})
+    with pytest.raises(TypeError, match="TimeIndexedDistribution"):
+        RS3Controller(**{**pieces, "distribution": UnitNormal(np.zeros(5))})
     with pytest.raises(TypeError, match="risk must be"):
-        RS3Controller(**{**pieces, "risk": Exponential(1.0)}, config=RS3Config(horizon=5))
-    with pytest.raises(ValueError, match="steps_per_solve"):
-        RS3Config(horizon=3, steps_per_solve=4)
+        RS3Controller(**{**pieces, "risk": Exponential(1.0)})
+    with pytest.raises(TypeError, match="dynamics must be"):
+        RS3Controller(**{**pieces, "dynamics": object()})
+    with pytest.raises(ShapeError, match="policy is for nx=3"):
+        RS3Controller(**{**pieces, "policy": OpenLoopPolicy(3, 1, 5)})
+    with pytest.raises(ValueError, match="steps_per_solve=6 exceeds the policy's horizon 5"):
+        RS3Controller(**pieces, config=RS3Config(steps_per_solve=6))
     with pytest.raises(ValueError, match="polyak_from"):
         RS3Config(polyak_from=1.0)
+    with pytest.raises(ValueError, match="n_iterations"):
+        RS3Config(n_iterations=0)
+    wrong = compile_rollout(model, pieces["cost"], 4, policy=OpenLoopPolicy(2, 1, 4))
+    with pytest.raises(ValueError, match="rollout's horizon 4"):
+        RS3Controller(**pieces, rollout=wrong)
+    with pytest.raises(TypeError, match="Rollout protocol"):
+        RS3Controller(**pieces, rollout=lambda *args: None)
+
+
+class UnitNormal(SamplingDistribution):
+    """A family without a shift (not time-indexed)."""
+
+    def __init__(self, mean):
+        super().__init__(len(mean), natural_parameters=mean)
+
+    mean_statistics = property(lambda self: self.natural_parameters)
+    fisher_information = property(lambda self: np.ones(self.dim))
+
+    def _sample(self, n, rng):
+        return self.natural_parameters + rng.standard_normal((n, self.dim))
+
+    def _sufficient_statistics(self, eta):
+        return eta
 
 
 def test_plant_noise_is_not_the_controllers_exploration_noise(monkeypatch) -> None:

@@ -128,7 +128,7 @@ def test_driver_averages_the_natural_parameters_of_the_later_iterates() -> None:
         return (eta[:, :1] - xi) ** 2 + eta[:, 1:] ** 2
 
     schedule = PowerSchedule(1.0, power=0.8)
-    config = SearchConfig(n_samples=20, n_iterations=12, step_size=schedule, polyak_start=5)
+    config = SearchConfig(n_samples=20, n_iterations=12, step_size=schedule, polyak_from=0.5)
     result = StochasticSearch(dist, CVaR(0.8), Exponential(1.0), config).minimize(
         evaluate, rng=np.random.default_rng(2)
     )
@@ -141,7 +141,7 @@ def test_driver_averages_the_natural_parameters_of_the_later_iterates() -> None:
         thetas.append(current.natural_parameters)
     np.testing.assert_allclose(result.distribution.natural_parameters, thetas[-1], rtol=1e-12)
     np.testing.assert_allclose(
-        result.averaged.natural_parameters, np.mean(thetas[5:], axis=0), rtol=1e-12
+        result.averaged.natural_parameters, np.mean(thetas[6:], axis=0), rtol=1e-12
     )
 
 
@@ -192,8 +192,8 @@ def test_driver_rejects_bad_input() -> None:
         search.minimize(lambda eta: np.full((4, 2), np.nan), rng=np.random.default_rng(0))
     with pytest.raises(TypeError, match="risk must be a RiskMeasure"):
         StochasticSearch(dist, Exponential(1.0), Exponential(1.0))  # type: ignore[arg-type]
-    with pytest.raises(ValueError, match="polyak_start"):
-        SearchConfig(n_iterations=5, polyak_start=5)
+    with pytest.raises(ValueError, match="polyak_from"):
+        SearchConfig(n_iterations=5, polyak_from=1.0)
     with pytest.raises(TypeError, match="StepSchedule"):
         SearchConfig(step_size=0.5)  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="n_samples"):
@@ -250,7 +250,7 @@ def test_static_problem_converges_to_the_population_cvar_optimum() -> None:
             n_samples=32,
             n_iterations=300,
             step_size=PowerSchedule(1.0, power=0.6),
-            polyak_start=150,
+            polyak_from=0.5,
         )
         search = StochasticSearch(
             AdaptiveGaussian(np.zeros(1), np.ones(1)), risk, Exponential(5.0), config

@@ -61,7 +61,7 @@ print(model.step(x + 1.0, np.zeros((3, 1)), params))
 # RS3 drives the mass to ``q = 1`` and holds it there, under control noise
 # ``N(0, 1)``, minimising the CVaR of each plan over 8 noise scenarios.
 horizon = 15
-config = RS3Config(horizon=horizon, n_samples=64 if SMOKE else 256, n_scenarios=8, iterations=4)
+config = RS3Config(n_samples=64 if SMOKE else 256, n_scenarios=8, n_iterations=4)
 cost = QuadraticCost([10.0, 0.1], [0.01], [1.0, 0.0])
 controller = RS3Controller(
     model,
@@ -72,7 +72,6 @@ controller = RS3Controller(
         np.full(horizon, 4.0),
         np.full(horizon, -5.0),
         np.full(horizon, 5.0),
-        time_steps=horizon,
     ),
     Exponential(1.0),
     CVaR(0.9),

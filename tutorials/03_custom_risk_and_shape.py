@@ -64,7 +64,7 @@ for lam in (0.0, 0.5, 1.0):
         AdaptiveGaussian(mean=np.zeros(1), variance=np.ones(1)),
         MeanCVaR(lam),
         RankWeights(),
-        SearchConfig(n_samples=64, n_iterations=iterations, polyak_start=iterations // 2),
+        SearchConfig(n_samples=64, n_iterations=iterations, polyak_from=0.5),
     )
     result = search.minimize(lambda eta: (eta - xi) ** 2, rng=np.random.default_rng(0))
     print(f"lam = {lam:.1f}: u = {result.averaged.mean[0]:.3f}")

@@ -1,34 +1,30 @@
 """The compile layer: the only code that builds or calls compiled functions.
 
-:func:`compile_rollout` turns a :class:`~rs3kit.dynamics.SymbolicDynamics`
-and a :class:`~rs3kit.costs.Cost` into a batched rollout ``(x0, params,
-controls, noise) -> costs (N, M)``; :func:`compile_step` into a batched
-one-step map. The generated C works on blocks of 8 samples so that every
-operation is a vector instruction; a numpy translation of the same graph
-serves where no C compiler is available. A policy with no symbolic form
-gets a :class:`SteppedRollout` (the policy batched per step, the model
-through the compiled step). :func:`step_function` gives the CasADi function
-of a model's step, for Jacobians.
+:func:`compile_rollout` turns a model, a cost and a policy into a batched
+rollout ``(x0, params, blocks, noise) -> costs (N, M)`` that follows the
+:class:`Rollout` protocol: the fused :class:`CompiledRollout` when all
+three are symbolic (CasADi), else the :class:`SteppedRollout`, which runs
+the time loop in Python with one batched call of the policy, the cost and
+the model per step (a numpy model, a neural policy). :func:`compile_step`
+compiles a symbolic model's one-step map for batches. The generated C works
+on blocks of 8 samples so that every operation is a vector instruction; a
+numpy translation of the same graph serves where no C compiler is
+available. :func:`step_function` gives the CasADi function of a model's
+step, for Jacobians.
 """
 
-from rs3kit.compile.cost import CostFunction, compile_cost
 from rs3kit.compile.graph import step_function
-from rs3kit.compile.rollout import (
-    CompiledRollout,
-    CompiledStep,
-    RolloutResult,
-    compile_rollout,
-    compile_step,
-)
+from rs3kit.compile.protocol import RecordingRollout, Rollout, RolloutResult
+from rs3kit.compile.rollout import CompiledRollout, CompiledStep, compile_rollout, compile_step
 from rs3kit.compile.stepped import SteppedRollout
 
 __all__ = [
     "CompiledRollout",
     "CompiledStep",
-    "CostFunction",
+    "RecordingRollout",
+    "Rollout",
     "RolloutResult",
     "SteppedRollout",
-    "compile_cost",
     "compile_rollout",
     "compile_step",
     "step_function",

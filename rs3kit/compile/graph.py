@@ -17,10 +17,10 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from rs3kit.costs.base import Cost
+from rs3kit.costs.symbolic import SymbolicCost
 from rs3kit.dynamics.symbolic import SymbolicDynamics
 from rs3kit.exceptions import CompilationError, ShapeError
-from rs3kit.policies.base import Policy
+from rs3kit.policies.symbolic import SymbolicPolicy
 
 __all__ = ["OPS", "Node", "Operation", "Program", "rollout_programs", "step_program"]
 
@@ -348,7 +348,7 @@ def step_program(dynamics: SymbolicDynamics) -> Program:
 
 
 def rollout_programs(
-    dynamics: SymbolicDynamics, cost: Cost, policy: Policy | None = None
+    dynamics: SymbolicDynamics, cost: SymbolicCost, policy: SymbolicPolicy | None = None
 ) -> tuple[Program, Program]:
     """The stage and terminal programs of a closed-loop rollout.
 
@@ -356,9 +356,9 @@ def rollout_programs(
     ----------
     dynamics : SymbolicDynamics
         The model.
-    cost : Cost
+    cost : SymbolicCost
         The trajectory cost.
-    policy : Policy, optional
+    policy : SymbolicPolicy, optional
         The control law ``pi(x, eta_t)``; open loop (``u = eta_t``) by default.
 
     Returns
@@ -385,11 +385,14 @@ def rollout_programs(
         message = f"the policy's control must be an SX column of {dynamics.nu}, got {planned.shape}"
         raise ShapeError(message)
     applied = _clip(planned + w, dynamics.control_lower, dynamics.control_upper)
-    running = ca.SX(cost.running(x, applied))
-    terminal = ca.SX(cost.terminal(x))
+    running = ca.SX(cost.symbolic_running(x, applied))
+    terminal = ca.SX(cost.symbolic_terminal(x))
     for name, value in (("running", running), ("terminal", terminal)):
         if value.shape != (1, 1):
-            message = f"{type(cost).__name__}.{name} must return a scalar, got shape {value.shape}"
+            message = (
+                f"{type(cost).__name__}.symbolic_{name} must return a scalar, "
+                f"got shape {value.shape}"
+            )
             raise ShapeError(message)
     stage = _function(
         "stage", [x, v, w, p], [dynamics.symbolic_step(x, applied, p), running, applied]

@@ -5,13 +5,18 @@ from __future__ import annotations
 import ctypes
 import os
 import warnings
-from dataclasses import dataclass
+from abc import ABC, abstractmethod
 from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rs3kit._validation import as_array, check_finite, check_positive_int
+from rs3kit._validation import (
+    as_array,
+    check_finite,
+    check_model_dimensions,
+    check_positive_int,
+)
 from rs3kit.compile.build import (
     BuildFailure,
     CompilerUnavailable,
@@ -21,12 +26,16 @@ from rs3kit.compile.build import (
 from rs3kit.compile.codegen import rollout_source, step_source
 from rs3kit.compile.graph import Program, rollout_programs, step_program
 from rs3kit.compile.numpy_backend import numpy_rollout, numpy_step
+from rs3kit.compile.protocol import RecordingRollout, RolloutResult
 from rs3kit.costs.base import Cost
+from rs3kit.costs.symbolic import SymbolicCost
+from rs3kit.dynamics.base import Dynamics
 from rs3kit.dynamics.symbolic import SymbolicDynamics
 from rs3kit.exceptions import FallbackWarning, ShapeError
 from rs3kit.policies.base import Policy
+from rs3kit.policies.symbolic import SymbolicPolicy
 
-__all__ = ["CompiledRollout", "CompiledStep", "RolloutResult", "compile_rollout", "compile_step"]
+__all__ = ["CompiledRollout", "CompiledStep", "compile_rollout", "compile_step"]
 
 FloatArray = NDArray[np.float64]
 Backend = Literal["auto", "c", "numpy"]
@@ -98,7 +107,7 @@ def _resolve_backend(backend: Backend, build: object) -> tuple[str, object]:
 
 
 def scenario_inputs(
-    dynamics: SymbolicDynamics,
+    dynamics: Dynamics,
     horizon: int,
     n: int,
     x0: ArrayLike,
@@ -109,7 +118,7 @@ def scenario_inputs(
 
     Parameters
     ----------
-    dynamics : SymbolicDynamics
+    dynamics : Dynamics
         The model.
     horizon : int
         ``T``.
@@ -164,36 +173,119 @@ def scenario_inputs(
     )
 
 
-@dataclass(frozen=True)
-class RolloutResult:
-    """Trajectories of a batch of rollouts.
+class BatchedRollout(ABC):
+    """What the built-in rollouts share: the validated call and the record path.
 
-    Parameters
-    ----------
-    costs : ndarray of shape (N, M)
-        Trajectory costs (``+inf`` for diverged ones).
-    states : ndarray of shape (N, M, T + 1, nx)
-        States, the initial ones first.
-    controls : ndarray of shape (N, M, T, nu)
-        The applied controls: planned plus noise, clipped to the bounds.
+    Subclasses set ``dynamics``, ``cost``, ``horizon``, ``policy``, ``nx``,
+    ``nu`` and ``block`` and implement ``_run``; :meth:`__call__` returns
+    the costs, :meth:`trajectories` the states and controls too (the
+    :class:`~rs3kit.compile.RecordingRollout` protocol).
     """
 
-    costs: FloatArray
-    states: FloatArray
-    controls: FloatArray
+    dynamics: Dynamics
+    cost: Cost
+    horizon: int
+    policy: Policy | None
+    nx: int
+    nu: int
+    block: int
+
+    @abstractmethod
+    def _run(
+        self,
+        x0: ArrayLike,
+        params: ArrayLike | None,
+        controls: ArrayLike,
+        noise: ArrayLike | None,
+        *,
+        record: bool,
+    ) -> tuple[FloatArray, FloatArray | None, FloatArray | None]:
+        """Validate and run; return costs and, when recording, states and controls."""
+
+    def __call__(
+        self,
+        x0: ArrayLike,
+        params: ArrayLike | None,
+        controls: ArrayLike,
+        noise: ArrayLike | None = None,
+    ) -> FloatArray:
+        """Trajectory costs of every candidate in every scenario.
+
+        Parameters
+        ----------
+        x0 : array_like of shape (M, nx)
+            Initial state of each scenario.
+        params : array_like of shape (M, n_params) or None
+            Model parameters of each scenario (``None``: nominal).
+        controls : array_like of shape (N, T, block_size)
+            Each candidate's policy parameters laid out by
+            :meth:`Policy.blocks <rs3kit.policies.Policy.blocks>`; open loop
+            (no policy), the planned controls ``(N, T, nu)``.
+        noise : array_like of shape (M, T, nu) or (N, M, T, nu), optional
+            Additive control noise: shared by all candidates (common random
+            numbers) or one per candidate and scenario. None: no noise.
+
+        Returns
+        -------
+        ndarray of shape (N, M)
+            ``g(x_T) + sum_t l(x_t, u_t)`` with the applied controls
+            ``u_t = clip(pi(x_t, eta_t) + w_t)``; ``+inf`` where the
+            trajectory diverged (a non-finite cost or state).
+
+        Raises
+        ------
+        ShapeError
+            If a shape is wrong.
+        ValueError
+            If an input holds NaN or inf.
+        """
+        return self._run(x0, params, controls, noise, record=False)[0]
+
+    def trajectories(
+        self,
+        x0: ArrayLike,
+        params: ArrayLike | None,
+        controls: ArrayLike,
+        noise: ArrayLike | None = None,
+    ) -> RolloutResult:
+        """Costs, states and applied controls of every rollout.
+
+        Parameters
+        ----------
+        x0 : array_like of shape (M, nx)
+            Initial state of each scenario.
+        params : array_like of shape (M, n_params) or None
+            Model parameters of each scenario (``None``: nominal).
+        controls : array_like of shape (N, T, block_size)
+            Each candidate's policy parameters (see :meth:`__call__`).
+        noise : array_like of shape (M, T, nu) or (N, M, T, nu), optional
+            Additive control noise (see :meth:`__call__`).
+
+        Returns
+        -------
+        RolloutResult
+            Costs ``(N, M)``, states ``(N, M, T + 1, nx)`` and applied
+            controls ``(N, M, T, nu)``.
+        """
+        costs, states, applied = self._run(x0, params, controls, noise, record=True)
+        if states is None or applied is None:
+            message = "the backend did not record the trajectories"
+            raise RuntimeError(message)
+        return RolloutResult(costs=costs, states=states, controls=applied)
 
 
-class CompiledRollout:
-    """A batched rollout of one model and cost over a fixed horizon.
+class CompiledRollout(BatchedRollout):
+    """The fused rollout: a symbolic model, cost and policy in one generated kernel.
 
     Made by :func:`compile_rollout`; call it to get costs ``(N, M)`` or use
-    :meth:`trajectories` for the states too.
+    :meth:`trajectories` for the states too (a
+    :class:`~rs3kit.compile.RecordingRollout`).
 
     Parameters
     ----------
     dynamics : SymbolicDynamics
         The model.
-    cost : Cost
+    cost : SymbolicCost
         The trajectory cost.
     horizon : int
         The number of steps ``T``.
@@ -205,26 +297,27 @@ class CompiledRollout:
         The compiled kernel, for the ``"c"`` backend.
     num_threads : int or None
         OpenMP threads (``None``: all cores for large batches, one for small).
-    policy : Policy or None
+    policy : SymbolicPolicy or None
         The control law in the loop (``None``: open loop).
     """
 
     def __init__(
         self,
         dynamics: SymbolicDynamics,
-        cost: Cost,
+        cost: SymbolicCost,
         horizon: int,
         backend: str,
         stage: Program,
         terminal: Program,
         library: ctypes.CDLL | None,
         num_threads: int | None,
-        policy: Policy | None = None,
+        policy: SymbolicPolicy | None = None,
     ) -> None:
         self.dynamics = dynamics
         self.cost = cost
         self.horizon = horizon
         self.policy = policy
+        self.nx, self.nu = dynamics.nx, dynamics.nu
         self.block = dynamics.nu if policy is None else policy.block_size
         self.backend = backend
         self.num_threads = num_threads
@@ -312,77 +405,6 @@ class CompiledRollout:
         )
         return costs, states, applied
 
-    def __call__(
-        self,
-        x0: ArrayLike,
-        params: ArrayLike | None,
-        controls: ArrayLike,
-        noise: ArrayLike | None = None,
-    ) -> FloatArray:
-        """Trajectory costs of every candidate in every scenario.
-
-        Parameters
-        ----------
-        x0 : array_like of shape (M, nx)
-            Initial state of each scenario.
-        params : array_like of shape (M, n_params) or None
-            Model parameters of each scenario (``None``: nominal).
-        controls : array_like of shape (N, T, nu)
-            Planned controls of each candidate -- with a policy, its
-            parameters laid out ``(N, T, block_size)`` (see
-            :meth:`Policy.blocks`).
-        noise : array_like of shape (M, T, nu) or (N, M, T, nu), optional
-            Additive control noise: shared by all candidates (common random
-            numbers) or one per candidate and scenario. None: no noise.
-
-        Returns
-        -------
-        ndarray of shape (N, M)
-            ``g(x_T) + sum_t l(x_t, u_t)`` with the applied controls
-            ``u_t = clip(controls + noise)``; ``+inf`` where the trajectory
-            diverged (a non-finite cost).
-
-        Raises
-        ------
-        ShapeError
-            If a shape is wrong.
-        ValueError
-            If an input holds NaN or inf.
-        """
-        return self._run(x0, params, controls, noise, record=False)[0]
-
-    def trajectories(
-        self,
-        x0: ArrayLike,
-        params: ArrayLike | None,
-        controls: ArrayLike,
-        noise: ArrayLike | None = None,
-    ) -> RolloutResult:
-        """Costs, states and applied controls of every rollout.
-
-        Parameters
-        ----------
-        x0 : array_like of shape (M, nx)
-            Initial state of each scenario.
-        params : array_like of shape (M, n_params) or None
-            Model parameters of each scenario (``None``: nominal).
-        controls : array_like of shape (N, T, nu)
-            Planned controls of each candidate.
-        noise : array_like of shape (M, T, nu) or (N, M, T, nu), optional
-            Additive control noise (see :meth:`__call__`).
-
-        Returns
-        -------
-        RolloutResult
-            Costs ``(N, M)``, states ``(N, M, T + 1, nx)`` and applied
-            controls ``(N, M, T, nu)``.
-        """
-        costs, states, applied = self._run(x0, params, controls, noise, record=True)
-        if states is None or applied is None:
-            message = "the backend did not record the trajectories"
-            raise RuntimeError(message)
-        return RolloutResult(costs=costs, states=states, controls=applied)
-
     def __repr__(self) -> str:
         """Summarise the rollout."""
         return (
@@ -391,7 +413,7 @@ class CompiledRollout:
 
 
 def compile_rollout(
-    dynamics: SymbolicDynamics,
+    dynamics: Dynamics,
     cost: Cost,
     horizon: int,
     *,
@@ -400,24 +422,36 @@ def compile_rollout(
     num_threads: int | None = None,
     policy: Policy | None = None,
     stepped: bool = False,
-) -> CompiledRollout:
-    """Compile a model and a cost into a batched rollout.
+) -> RecordingRollout:
+    """Build the fastest batched rollout of a model, a cost and a policy.
+
+    A :class:`~rs3kit.dynamics.SymbolicDynamics` with a
+    :class:`~rs3kit.costs.SymbolicCost` and a
+    :class:`~rs3kit.policies.SymbolicPolicy` (or no policy: open loop) get
+    the fused kernel, :class:`CompiledRollout`: the whole closed loop in
+    generated C. Anything else gets a :class:`~rs3kit.compile.SteppedRollout`,
+    which runs the time loop in Python with one batched call per step of the
+    policy's ``act_batch``, the cost and the model (a symbolic model through
+    its compiled step kernel, a numeric one through its ``_step``). Both
+    follow the :class:`~rs3kit.compile.Rollout` protocol.
 
     Parameters
     ----------
-    dynamics : SymbolicDynamics
+    dynamics : Dynamics
         The model.
     cost : Cost
         The trajectory cost.
     horizon : int
-        Steps per rollout ``T`` (the kernel itself takes ``T`` at run time,
-        so rollouts of other horizons reuse the same build).
+        Steps per rollout ``T``; the policy's horizon when a policy is given
+        (the fused kernel itself takes ``T`` at run time, so rollouts of other
+        horizons reuse the same build).
     backend : {"auto", "c", "numpy"}, default "auto"
-        ``"c"``: generated C, compiled with the system compiler (error if
-        there is none); ``"numpy"``: the vectorised numpy translation of the
-        same graph; ``"auto"``: C when a compiler builds it, else numpy with
-        one :class:`~rs3kit.exceptions.FallbackWarning` (an untranslated
-        operation is an error with every backend).
+        For a symbolic model: ``"c"``, generated C compiled with the system
+        compiler (error if there is none); ``"numpy"``, the vectorised numpy
+        translation of the same graph; ``"auto"``, C when a compiler builds
+        it, else numpy with one :class:`~rs3kit.exceptions.FallbackWarning`
+        (an untranslated operation is an error with every backend). A
+        numeric model runs its own code whatever the backend.
     strict : bool, default False
         Build without FMA contraction and with scalar libm, so that the C
         kernel rounds exactly like the numpy backend: bit-identical for
@@ -427,25 +461,28 @@ def compile_rollout(
         inverse trigonometric and hyperbolic functions may differ from libm
         in the last bit. Slower.
     num_threads : int, optional
-        OpenMP threads; default all cores for batches above 20 000
-        sample-steps, one below.
+        OpenMP threads of the fused kernel; default all cores for batches
+        above 20 000 sample-steps, one below.
     policy : Policy, optional
-        A control law compiled into the loop, ``u_t = clip(pi(x_t, eta_t) +
-        w_t)``; open loop by default. A policy with no symbolic form
-        (``policy.symbolic`` false, a neural network) gets a
-        :class:`~rs3kit.compile.SteppedRollout` instead.
+        The control law in the loop, ``u_t = clip(pi(x_t, eta_t) + w_t)``;
+        open loop by default.
     stepped : bool, default False
-        Step the policy in Python (its ``act_batch`` on all ``N x M`` states
-        per step, the model through the compiled step kernel) even when it
-        is symbolic; the same costs as the fused kernel to rounding.
+        Build the stepped rollout even when everything is symbolic (the same
+        costs as the fused kernel, to rounding).
 
     Returns
     -------
-    CompiledRollout
-        Call it with ``(x0, params, controls, noise)``.
+    CompiledRollout or SteppedRollout
+        Call it with ``(x0, params, blocks, noise)``.
 
     Raises
     ------
+    TypeError
+        If an argument is not a Dynamics, Cost or Policy.
+    ShapeError
+        If the policy's dimensions are not the model's.
+    ValueError
+        If the policy's horizon is not ``horizon``.
     CompilationError
         If the model uses an untranslated operation or the C build fails.
 
@@ -455,27 +492,37 @@ def compile_rollout(
     source (see :mod:`rs3kit.compile.build`): a second call with the same
     model and cost loads it in milliseconds.
     """
-    if not isinstance(dynamics, SymbolicDynamics):
-        message = f"dynamics must be a SymbolicDynamics, got {type(dynamics).__name__}"
-        raise TypeError(message)
-    if not isinstance(cost, Cost):
-        message = f"cost must be a Cost, got {type(cost).__name__}"
-        raise TypeError(message)
+    for name, value, kind in (("dynamics", dynamics, Dynamics), ("cost", cost, Cost)):
+        if not isinstance(value, kind):
+            message = f"{name} must be a {kind.__name__}, got {type(value).__name__}"
+            raise TypeError(message)
     horizon = check_positive_int(horizon, "horizon")
     if num_threads is not None:
         num_threads = check_positive_int(num_threads, "num_threads")
-    if policy is not None and (policy.nx, policy.nu) != (dynamics.nx, dynamics.nu):
-        message = (
-            f"the policy is for nx={policy.nx}, nu={policy.nu}; "
-            f"the model has nx={dynamics.nx}, nu={dynamics.nu}"
-        )
-        raise ShapeError(message)
-    if policy is not None and (stepped or not policy.symbolic):
+    if policy is not None:
+        if not isinstance(policy, Policy):
+            message = f"policy must be a Policy, got {type(policy).__name__}"
+            raise TypeError(message)
+        check_model_dimensions("policy", policy, dynamics)
+        if policy.horizon != horizon:
+            message = f"horizon={horizon} is not the policy's horizon {policy.horizon}"
+            raise ValueError(message)
+    fused = (
+        isinstance(dynamics, SymbolicDynamics)
+        and isinstance(cost, SymbolicCost)
+        and (policy is None or isinstance(policy, SymbolicPolicy))
+        and not stepped
+    )
+    if not fused:
         from rs3kit.compile.stepped import SteppedRollout
+        from rs3kit.policies.open_loop import OpenLoopPolicy
 
-        step = compile_step(dynamics, backend=backend, strict=strict)
-        return SteppedRollout(dynamics, cost, horizon, policy, step, num_threads)
-    stage, terminal = rollout_programs(dynamics, cost, policy)
+        law = OpenLoopPolicy(dynamics.nx, dynamics.nu, horizon) if policy is None else policy
+        step = None
+        if isinstance(dynamics, SymbolicDynamics):
+            step = compile_step(dynamics, backend=backend, strict=strict)
+        return SteppedRollout(dynamics, cost, horizon, law, step)
+    stage, terminal = rollout_programs(dynamics, cost, policy)  # type: ignore[arg-type]
 
     def build() -> ctypes.CDLL:
         vector = not strict and vector_math_available()
@@ -483,13 +530,13 @@ def compile_rollout(
 
     name, library = _resolve_backend(backend, build)
     return CompiledRollout(
-        dynamics,
-        cost,
+        dynamics,  # type: ignore[arg-type]
+        cost,  # type: ignore[arg-type]
         horizon,
         name,
         stage,
         terminal,
-        library,
+        library,  # type: ignore[arg-type]
         num_threads,
         policy,  # type: ignore[arg-type]
     )
@@ -557,11 +604,35 @@ class CompiledStep:
             check_finite(array, name)
         if batch == 0:
             return np.empty((0, d.nx))
+        return self.apply(x_c, u_c, p_c)
+
+    def apply(self, x: FloatArray, u: FloatArray, params: FloatArray) -> FloatArray:
+        """Advance C-contiguous float64 rows without checks (NaN passes through).
+
+        Parameters
+        ----------
+        x : ndarray of shape (B, nx)
+            States, ``B >= 1``.
+        u : ndarray of shape (B, nu)
+            Controls.
+        params : ndarray of shape (B, n_params)
+            Parameters.
+
+        Returns
+        -------
+        ndarray of shape (B, nx)
+            The next states (non-finite where an input was).
+        """
         if self._kernel is None:
-            return numpy_step(self._program, x_c, u_c, p_c)
-        out = np.empty((batch, d.nx))
+            return numpy_step(self._program, x, u, params)
+        out = np.empty((x.shape[0], self.dynamics.nx))
         self._kernel(
-            batch, _threads(batch, None), _pointer(x_c), _pointer(u_c), _pointer(p_c), _pointer(out)
+            x.shape[0],
+            _threads(x.shape[0], None),
+            _pointer(x),
+            _pointer(u),
+            _pointer(params),
+            _pointer(out),
         )
         return out
 

@@ -1,62 +1,126 @@
-"""The :class:`Cost` contract."""
+"""The :class:`Cost` contract: a trajectory cost evaluated numerically on batches (no CasADi)."""
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
 
-import casadi as ca
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from rs3kit.exceptions import ShapeError
 
 __all__ = ["Cost"]
 
+FloatArray = NDArray[np.float64]
+
+
+def _batch(value: ArrayLike, name: str) -> FloatArray:
+    """``value`` as a float64 array of rank >= 1 (its last axis the features)."""
+    array = np.asarray(value, dtype=np.float64)
+    if array.ndim == 0:
+        message = f"{name} must have shape (..., n), got a scalar"
+        raise ShapeError(message)
+    return array
+
 
 class Cost(ABC):
-    r"""A trajectory cost :math:`J = g(x_T) + \sum_{t=0}^{T-1} l(x_t, u_t)`, symbolically.
+    r"""A trajectory cost :math:`J = g(x_T) + \sum_{t=0}^{T-1} l(x_t, u_t)`.
 
-    Subclasses return CasADi SX scalars from :meth:`running` (the stage cost
-    :math:`l`, given the state and the *applied* control, i.e. after noise
-    and clipping) and :meth:`terminal` (:math:`g`). The compile layer sums
-    them inside the rollout kernel; a rollout whose cost is not finite (a
-    diverged trajectory) costs ``+inf``.
+    Subclasses implement the stage cost ``_running(x (B, nx), u (B, nu)) ->
+    (B,)`` and the terminal cost ``_terminal(x (B, nx)) -> (B,)`` on
+    batches of float64 rows; the public :meth:`running` and :meth:`terminal`
+    accept any leading axes and check the shapes. ``u`` is the *applied*
+    control (after noise and clipping). Numeric rollouts sum these in
+    Python, one call per time step over all ``N x M`` trajectories; a
+    rollout whose cost is not finite (a diverged trajectory) costs ``+inf``.
+    A cost written in CasADi derives from :class:`~rs3kit.costs.SymbolicCost`
+    instead, which the compile layer fuses into its kernels and which is
+    evaluated numerically too.
 
     Examples
     --------
-    >>> import casadi as ca
+    A cost written only in numpy (rollouts of it run step by step):
+
+    >>> import numpy as np
     >>> from rs3kit.costs import Cost
     >>> class Distance(Cost):
-    ...     def running(self, x, u):
-    ...         return ca.sumsqr(x)
-    ...     def terminal(self, x):
-    ...         return 10 * ca.sumsqr(x)
+    ...     def _running(self, x, u):
+    ...         return (x**2).sum(axis=1)
+    ...     def _terminal(self, x):
+    ...         return 10 * (x**2).sum(axis=1)
+    >>> Distance().running(np.ones((4, 3, 2)), np.zeros((4, 3, 1))).shape
+    (4, 3)
     """
 
     @abstractmethod
-    def running(self, x: ca.SX, u: ca.SX) -> ca.SX:
-        """The stage cost :math:`l(x_t, u_t)`.
-
-        Parameters
-        ----------
-        x : casadi.SX of shape (nx, 1)
-            Symbolic state.
-        u : casadi.SX of shape (nu, 1)
-            Symbolic applied control.
-
-        Returns
-        -------
-        casadi.SX of shape (1, 1)
-            The stage cost.
-        """
+    def _running(self, x: FloatArray, u: FloatArray) -> FloatArray:
+        """The stage cost of validated rows: ``(B, nx), (B, nu) -> (B,)``."""
 
     @abstractmethod
-    def terminal(self, x: ca.SX) -> ca.SX:
-        """The terminal cost :math:`g(x_T)`.
+    def _terminal(self, x: FloatArray) -> FloatArray:
+        """The terminal cost of validated rows: ``(B, nx) -> (B,)``."""
+
+    def running(self, x: ArrayLike, u: ArrayLike) -> FloatArray:
+        """The stage cost :math:`l(x, u)` of a batch.
 
         Parameters
         ----------
-        x : casadi.SX of shape (nx, 1)
-            Symbolic final state.
+        x : array_like of shape (..., nx)
+            States.
+        u : array_like of shape (..., nu)
+            Applied controls, with the same leading axes as ``x``.
 
         Returns
         -------
-        casadi.SX of shape (1, 1)
-            The terminal cost.
+        ndarray of shape (...)
+            The stage costs (a 0-d array for one state).
+
+        Raises
+        ------
+        ShapeError
+            If the leading axes differ or the cost returns the wrong shape.
         """
+        states, controls = _batch(x, "x"), _batch(u, "u")
+        lead = states.shape[:-1]
+        if controls.shape[:-1] != lead:
+            message = f"x {states.shape} and u {controls.shape} must have the same leading axes"
+            raise ShapeError(message)
+        size = int(np.prod(lead))
+        values = self._running(
+            states.reshape(size, states.shape[-1]), controls.reshape(size, controls.shape[-1])
+        )
+        return self._checked(values, size, "_running").reshape(lead)
+
+    def terminal(self, x: ArrayLike) -> FloatArray:
+        """The terminal cost :math:`g(x)` of a batch.
+
+        Parameters
+        ----------
+        x : array_like of shape (..., nx)
+            Final states.
+
+        Returns
+        -------
+        ndarray of shape (...)
+            The terminal costs (a 0-d array for one state).
+
+        Raises
+        ------
+        ShapeError
+            If the cost returns the wrong shape.
+        """
+        states = _batch(x, "x")
+        lead = states.shape[:-1]
+        size = int(np.prod(lead))
+        values = self._terminal(states.reshape(size, states.shape[-1]))
+        return self._checked(values, size, "_terminal").reshape(lead)
+
+    def _checked(self, values: ArrayLike, size: int, name: str) -> FloatArray:
+        """``values`` as float64 ``(size,)``, or a :class:`ShapeError` naming the method."""
+        array = np.asarray(values, dtype=np.float64)
+        if array.shape != (size,):
+            message = (
+                f"{type(self).__name__}.{name} returned shape {array.shape}, expected ({size},)"
+            )
+            raise ShapeError(message)
+        return array

@@ -9,7 +9,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rs3kit._validation import as_array, check_finite
-from rs3kit.costs.base import Cost
+from rs3kit.costs.symbolic import SymbolicCost
 from rs3kit.exceptions import ShapeError
 
 __all__ = ["QuadraticCost", "wrap_angle"]
@@ -65,7 +65,7 @@ def _square_matrix(value: ArrayLike, name: str, size: int) -> FloatArray:
     return matrix
 
 
-class QuadraticCost(Cost):
+class QuadraticCost(SymbolicCost):
     r"""Quadratic cost on the state error and the control.
 
     .. math:: l(x, u) = e^T Q e + u^T R u, \qquad g(x) = e^T Q_f e,
@@ -135,8 +135,8 @@ class QuadraticCost(Cost):
         """Number of controls the cost expects."""
         return self.R.shape[0]
 
-    def error(self, x: ca.SX) -> ca.SX:
-        """The state error ``x - target`` with angle entries wrapped.
+    def symbolic_error(self, x: ca.SX) -> ca.SX:
+        """The state error ``x - target`` with angle entries wrapped, in CasADi.
 
         Parameters
         ----------
@@ -171,8 +171,8 @@ class QuadraticCost(Cost):
             message = f"{name} must be an SX column of {size}, got shape {value.shape}"
             raise ShapeError(message)
 
-    def running(self, x: ca.SX, u: ca.SX) -> ca.SX:
-        """The stage cost ``e^T Q e + u^T R u``.
+    def symbolic_running(self, x: ca.SX, u: ca.SX) -> ca.SX:
+        """The stage cost ``e^T Q e + u^T R u`` in CasADi.
 
         Parameters
         ----------
@@ -187,11 +187,11 @@ class QuadraticCost(Cost):
             The stage cost.
         """
         self._check(u, self.nu, "u")
-        error = self.error(x)
+        error = self.symbolic_error(x)
         return ca.bilin(ca.DM(self.Q), error, error) + ca.bilin(ca.DM(self.R), u, u)
 
-    def terminal(self, x: ca.SX) -> ca.SX:
-        """The terminal cost ``e^T Qf e``.
+    def symbolic_terminal(self, x: ca.SX) -> ca.SX:
+        """The terminal cost ``e^T Qf e`` in CasADi.
 
         Parameters
         ----------
@@ -203,8 +203,49 @@ class QuadraticCost(Cost):
         casadi.SX of shape (1, 1)
             The terminal cost.
         """
-        error = self.error(x)
+        error = self.symbolic_error(x)
         return ca.bilin(ca.DM(self.Qf), error, error)
+
+    def error(self, x: ArrayLike) -> FloatArray:
+        """The state error ``x - target``, angle entries wrapped as by :func:`wrap_angle`.
+
+        Parameters
+        ----------
+        x : array_like of shape (..., nx)
+            States.
+
+        Returns
+        -------
+        ndarray of shape (..., nx)
+            The errors.
+
+        Raises
+        ------
+        ShapeError
+            If the last axis of ``x`` is not ``nx``.
+        """
+        x = np.asarray(x, dtype=np.float64)
+        if x.ndim == 0 or x.shape[-1] != self.nx:
+            message = f"x must have {self.nx} entries per row, got shape {x.shape}"
+            raise ShapeError(message)
+        error = x - self.target
+        for i in self.angles:
+            angle = error[..., i]
+            error[..., i] = angle - 2 * np.pi * np.floor((angle + np.pi) * (0.5 / np.pi))
+        return error
+
+    def _running(self, x: FloatArray, u: FloatArray) -> FloatArray:
+        """``e^T Q e + u^T R u`` of rows ``(B, nx), (B, nu) -> (B,)``, in numpy."""
+        if u.shape[-1] != self.nu:
+            message = f"u must have {self.nu} entries per row, got shape {u.shape}"
+            raise ShapeError(message)
+        error = self.error(x)
+        return ((error @ self.Q) * error).sum(axis=1) + ((u @ self.R) * u).sum(axis=1)
+
+    def _terminal(self, x: FloatArray) -> FloatArray:
+        """``e^T Qf e`` of rows ``(B, nx) -> (B,)``, in numpy."""
+        error = self.error(x)
+        return ((error @ self.Qf) * error).sum(axis=1)
 
     def __repr__(self) -> str:
         """Summarise the cost."""

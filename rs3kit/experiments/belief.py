@@ -104,6 +104,8 @@ class BeliefSetup:
         ``docs/experiments.md``.)
     n_particles : int
         Particles of the filter.
+    horizon : int
+        The planning horizon ``T`` in steps (the policy's).
     controller : RS3Config
         The controller's settings.
     sampling_variance : tuple of float
@@ -138,6 +140,7 @@ class BeliefSetup:
     process_noise_no_est: tuple[float, ...] = ()
     process_noise_tracking: tuple[float, ...] = ()
     n_particles: int = 1000
+    horizon: int = 10
     controller: RS3Config = field(default_factory=RS3Config)
     sampling_variance: tuple[float, ...] = (4.0,)
     initial_control: tuple[float, ...] = (0.0,)
@@ -196,8 +199,9 @@ def _pendulum(case: str) -> BeliefSetup:
         "q": (3.0, 0.01),
         "r": (0.01,),
         "angles": (0,),
+        "horizon": 6,
         "controller": RS3Config(
-            horizon=6, n_samples=128, n_scenarios=16, iterations=4, first_iterations=40
+            n_samples=128, n_scenarios=16, n_iterations=4, first_iterations=40
         ),
         "sampling_variance": (4.0,),
         "initial_control": (0.0,),
@@ -242,8 +246,9 @@ def _cartpole(case: str) -> BeliefSetup:
         "r": (0.001,),
         "angles": (2,),
         "sensor_variance": (1.0, 1.0, 0.25, 0.25),
+        "horizon": 40,
         "controller": RS3Config(
-            horizon=40, n_samples=256, n_scenarios=8, iterations=4, first_iterations=40
+            n_samples=256, n_scenarios=8, n_iterations=4, first_iterations=40
         ),
         "sampling_variance": (25.0,),
         "initial_control": (0.0,),
@@ -287,8 +292,9 @@ def _quadcopter(case: str) -> BeliefSetup:
         "r": (0.01, 1.0, 1.0, 1.0),
         "angles": (),
         "sensor_variance": (0.1, 0.1, 0.1, 0.01, 0.01, 0.01, 0.08, 0.08, 0.08, 0.01, 0.1, 0.01),
+        "horizon": 20,
         "controller": RS3Config(
-            horizon=20, n_samples=256, n_scenarios=8, iterations=4, first_iterations=40
+            n_samples=256, n_scenarios=8, n_iterations=4, first_iterations=40
         ),
         "sampling_variance": (4.0, 0.01, 0.01, 0.01),
         "initial_control": (_HOVER, 0.0, 0.0, 0.0),
@@ -419,13 +425,12 @@ def make_belief_loop(
         )
     else:
         estimator = StateFeedback(nx, model.nu, model.nominal_parameters)
-    horizon = setup.controller.horizon
+    horizon = setup.horizon
     distribution = TruncatedGaussian(
         np.tile(setup.initial_control, horizon),
         np.tile(setup.sampling_variance, horizon),
         np.tile(model.control_lower, horizon),
         np.tile(model.control_upper, horizon),
-        time_steps=horizon,
     )
     controller = RS3Controller(
         model,

@@ -85,8 +85,10 @@ class ComparisonSetup:
         Angular states, wrapped in the cost.
     gamma : float
         The risk level (the paper's 0.9).
+    horizon : int
+        The planning horizon ``T`` in steps (the policy's).
     controller : RS3Config
-        Horizon, N, M, K, tau, step sizes, averaging, seed.
+        N, M, K, tau, step sizes, averaging, seed.
     sampling_variance : float
         Variance of the truncated Gaussian over each planned control.
     kappa : float
@@ -112,6 +114,7 @@ class ComparisonSetup:
     r: tuple[float, ...]
     angles: tuple[int, ...]
     gamma: float = 0.9
+    horizon: int = 10
     controller: RS3Config = field(default_factory=RS3Config)
     sampling_variance: float = 4.0
     kappa: float = 1.0
@@ -153,7 +156,7 @@ def pendulum_setup(noise: float = 1.0) -> ComparisonSetup:
     ComparisonSetup
         The setting.
     """
-    budget = {"iterations": 4, "first_iterations": 40}
+    budget = {"n_iterations": 4, "first_iterations": 40}
     return ComparisonSetup(
         system="pendulum",
         noise=noise,
@@ -162,9 +165,10 @@ def pendulum_setup(noise: float = 1.0) -> ComparisonSetup:
         q=(3.0, 0.01),
         r=(0.01,),
         angles=(0,),
-        controller=RS3Config(horizon=10, n_samples=256, n_scenarios=8, **budget)
+        horizon=10 if noise <= 2.0 else 6,
+        controller=RS3Config(n_samples=256, n_scenarios=8, **budget)
         if noise <= 2.0
-        else RS3Config(horizon=6, n_samples=128, n_scenarios=16, **budget),
+        else RS3Config(n_samples=128, n_scenarios=16, **budget),
         sampling_variance=4.0,
         kappa=1.0,
     )
@@ -198,9 +202,8 @@ def cartpole_setup(noise: float = 1.0) -> ComparisonSetup:
         q=(0.01, 0.1, 1.0, 0.1),
         r=(0.001,),
         angles=(2,),
-        controller=RS3Config(
-            horizon=40, n_samples=256, n_scenarios=8, iterations=4, first_iterations=40
-        ),
+        horizon=40,
+        controller=RS3Config(n_samples=256, n_scenarios=8, n_iterations=4, first_iterations=40),
         sampling_variance=9.0,
         kappa=1.0,
     )
@@ -245,7 +248,7 @@ def make_controller(setup: ComparisonSetup, risk: RiskMeasure | None = None) -> 
         shape, known state and nominal model with the setting's noise.
     """
     model = make_model(setup)
-    horizon = setup.controller.horizon
+    horizon = setup.horizon
     size = horizon * model.nu
     policy: Policy
     if setup.policy == "linear_feedback":
@@ -262,12 +265,9 @@ def make_controller(setup: ComparisonSetup, risk: RiskMeasure | None = None) -> 
             np.full(size, setup.sampling_variance),
             np.tile(model.control_lower, horizon),
             np.tile(model.control_upper, horizon),
-            time_steps=horizon,
         )
     elif setup.sampling == "clipped":
-        distribution = Gaussian(
-            np.zeros(size), np.full(size, setup.sampling_variance), time_steps=horizon
-        )
+        distribution = Gaussian(np.zeros(size), np.full(size, setup.sampling_variance))
     else:
         message = f"sampling must be 'truncated' or 'clipped', got {setup.sampling!r}"
         raise ValueError(message)

@@ -229,7 +229,7 @@ def train_neural_pendulum(
             n_samples=settings.n_samples,
             n_iterations=settings.iterations,
             step_size=ConstantSchedule(settings.step_size),
-            polyak_start=settings.iterations // 2,
+            polyak_from=0.5,
             include_mean=True,
         ),
     )

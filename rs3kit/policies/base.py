@@ -1,10 +1,9 @@
-"""The :class:`Policy` contract."""
+"""The :class:`Policy` contract: a numeric control law (no CasADi)."""
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
 
-import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -17,7 +16,7 @@ FloatArray = NDArray[np.float64]
 
 
 class Policy(ABC):
-    r"""A parameterised control law :math:`u_t = \pi_\eta(x_t, t)`.
+    r"""A parameterised control law :math:`u_t = \pi_\eta(x_t, t)`, evaluated numerically.
 
     The search optimises the policy's parameters :math:`\eta`, flattened to
     a vector of length ``dim`` for the sampling distribution and laid out as
@@ -25,15 +24,18 @@ class Policy(ABC):
     ``block_size`` parameters per step of its ``horizon`` (the parameter
     shape starts with the horizon), so the controller can shift it between
     control steps (the paper's shift operator); other policies (a network)
-    use the same parameters at every step.
+    use the same parameters at every step. The policy's ``horizon`` is the
+    planning horizon ``T`` of the controller and of its rollouts: it is
+    stated here only.
 
-    Subclasses implement :meth:`symbolic_control`, the law in CasADi (so a
-    compiled rollout runs the whole closed loop), and may override
-    :meth:`_act` and :meth:`act_batch` for speed; the base validates. A
-    policy with no symbolic form (a neural network) sets ``symbolic =
-    False`` and implements :meth:`act_batch`: its rollouts then run step by
-    step, the law evaluated on all ``N x M`` states at once and the model
-    through the compiled step kernel.
+    A subclass implements three members: :attr:`parameter_shape`,
+    :attr:`time_indexed` and :meth:`act_batch`, the law on all ``N x M``
+    states of a batch of rollouts at once (numpy, torch, anything that
+    returns an array). :meth:`act`, for one state, is derived from it; the
+    rollouts of a numeric policy step it in Python once per time step
+    (:class:`~rs3kit.compile.SteppedRollout`). A law written in CasADi
+    derives from :class:`~rs3kit.policies.SymbolicPolicy` instead, which the
+    compile layer fuses into its kernels.
 
     Parameters
     ----------
@@ -43,16 +45,27 @@ class Policy(ABC):
         Controls it returns.
     horizon : int
         Steps ``T`` of a plan.
-    """
 
-    symbolic: bool = True
-    """Whether :meth:`symbolic_control` exists (then the rollout is fused and compiled)."""
+    Examples
+    --------
+    Saturated proportional feedback with one learned gain per control,
+    ``u = tanh(k * x[0])`` (not time-indexed):
+
+    >>> import numpy as np
+    >>> from rs3kit.policies import Policy
+    >>> class Saturated(Policy):
+    ...     parameter_shape = property(lambda self: (self.nu,))
+    ...     time_indexed = property(lambda self: False)
+    ...     def act_batch(self, x, eta_t):
+    ...         return np.tanh(eta_t[:, None, :] * x[..., :1])
+    >>> Saturated(nx=2, nu=1, horizon=10).act(np.array([0.5, 0.0]), np.array([2.0]), 0)
+    array([0.76159416])
+    """
 
     def __init__(self, nx: int, nu: int, horizon: int) -> None:
         self.nx = check_positive_int(nx, "nx")
         self.nu = check_positive_int(nu, "nu")
         self.horizon = check_positive_int(horizon, "horizon")
-        self._law: ca.Function | None = None  # the numeric law, built on first use
 
     @property
     @abstractmethod
@@ -64,6 +77,24 @@ class Policy(ABC):
     def time_indexed(self) -> bool:
         """Whether the parameters are one block per time step (shiftable)."""
 
+    @abstractmethod
+    def act_batch(self, x: FloatArray, eta_t: FloatArray) -> FloatArray:
+        """The law for many candidates and states at once.
+
+        Parameters
+        ----------
+        x : ndarray of shape (N, M, nx)
+            States of candidate ``n``'s ``M`` trajectories (float64; do not
+            modify it).
+        eta_t : ndarray of shape (N, block_size)
+            Each candidate's parameters at this step.
+
+        Returns
+        -------
+        ndarray of shape (N, M, nu)
+            The planned controls, before noise and clipping.
+        """
+
     @property
     def dim(self) -> int:
         """Length ``D`` of the flattened parameters."""
@@ -74,25 +105,8 @@ class Policy(ABC):
         """Parameters read at one time step: ``D / T`` if time-indexed, else ``D``."""
         return self.dim // self.horizon if self.time_indexed else self.dim
 
-    @abstractmethod
-    def symbolic_control(self, x: ca.SX, eta_t: ca.SX) -> ca.SX:
-        """The control law in CasADi, before noise and clipping.
-
-        Parameters
-        ----------
-        x : casadi.SX of shape (nx, 1)
-            Symbolic state.
-        eta_t : casadi.SX of shape (block_size, 1)
-            The parameters read at this step.
-
-        Returns
-        -------
-        casadi.SX of shape (nu, 1)
-            The planned control.
-        """
-
     def act(self, x: ArrayLike, eta: ArrayLike, t: int) -> FloatArray:
-        """The planned control at step ``t`` of a plan.
+        """The planned control at step ``t`` of a plan (one state, one candidate).
 
         Parameters
         ----------
@@ -106,12 +120,14 @@ class Policy(ABC):
         Returns
         -------
         ndarray of shape (nu,)
-            The control, before noise and clipping.
+            The control, before noise and clipping: :meth:`act_batch` on a
+            batch of one.
 
         Raises
         ------
         ShapeError
-            If ``x`` or ``eta`` has the wrong shape.
+            If ``x`` or ``eta`` has the wrong shape, or :meth:`act_batch`
+            returns one.
         ValueError
             If ``t`` is out of range or an input is not finite.
         """
@@ -123,47 +139,15 @@ class Policy(ABC):
         if t >= self.horizon:
             message = f"t must be below the horizon {self.horizon}, got {t}"
             raise ValueError(message)
-        control = np.asarray(self._act(state, parameters, t), dtype=np.float64)
-        if control.shape != (self.nu,):
+        block = self.blocks(parameters[None])[:, t]
+        control = np.asarray(self.act_batch(state[None, None], block), dtype=np.float64)
+        if control.shape != (1, 1, self.nu):
             message = (
-                f"{type(self).__name__}._act returned shape {control.shape}, expected ({self.nu},)"
+                f"{type(self).__name__}.act_batch returned shape {control.shape} for one "
+                f"state, expected (1, 1, {self.nu})"
             )
             raise ShapeError(message)
-        return control
-
-    def _act(self, x: FloatArray, eta: FloatArray, t: int) -> FloatArray:
-        """Evaluate :meth:`symbolic_control` numerically (override for speed)."""
-        block = eta[t * self.block_size : (t + 1) * self.block_size] if self.time_indexed else eta
-        if self._law is None:
-            xs, es = ca.SX.sym("x", self.nx), ca.SX.sym("e", self.block_size)
-            self._law = ca.Function("law", [xs, es], [self.symbolic_control(xs, es)])
-        return np.asarray(self._law(x, block), dtype=np.float64).reshape(self.nu)
-
-    def act_batch(self, x: ArrayLike, eta_t: ArrayLike) -> FloatArray:
-        """The law for many candidates and states at once.
-
-        Parameters
-        ----------
-        x : array_like of shape (N, M, nx)
-            States of candidate ``n``'s ``M`` trajectories.
-        eta_t : array_like of shape (N, block_size)
-            Each candidate's parameters at this step.
-
-        Returns
-        -------
-        ndarray of shape (N, M, nu)
-            The planned controls (before noise and clipping).
-        """
-        states = np.asarray(x, dtype=np.float64)
-        blocks = np.asarray(eta_t, dtype=np.float64)
-        n, m = states.shape[:2]
-        if self._law is None:
-            xs, es = ca.SX.sym("x", self.nx), ca.SX.sym("e", self.block_size)
-            self._law = ca.Function("law", [xs, es], [self.symbolic_control(xs, es)])
-        columns = self._law.map(n * m)(
-            states.reshape(n * m, self.nx).T, np.repeat(blocks, m, axis=0).T
-        )
-        return np.asarray(columns, dtype=np.float64).T.reshape(n, m, self.nu)
+        return control[0, 0]
 
     def blocks(self, eta: ArrayLike) -> FloatArray:
         """Lay flattened parameters out as the rollout reads them.
@@ -177,7 +161,7 @@ class Policy(ABC):
         -------
         ndarray of shape (N, T, block_size)
             Block ``t`` of each candidate (the same block at every ``t`` for a
-            policy that is not time-indexed).
+            policy that is not time-indexed: a read-only broadcast view).
         """
         array = as_array(eta, "eta", ndim=2, shape=(None, self.dim))
         if self.time_indexed:

@@ -10,7 +10,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from rs3kit._validation import as_array, check_finite, check_real
 from rs3kit.costs.quadratic import wrap_angle
-from rs3kit.policies.base import Policy
+from rs3kit.policies.symbolic import SymbolicPolicy
 from rs3kit.sampling import Gaussian
 
 __all__ = ["LinearFeedbackPolicy"]
@@ -18,7 +18,7 @@ __all__ = ["LinearFeedbackPolicy"]
 FloatArray = NDArray[np.float64]
 
 
-class LinearFeedbackPolicy(Policy):
+class LinearFeedbackPolicy(SymbolicPolicy):
     r"""Linear feedback around a reference: :math:`u_t = K_t (x_t - x_{ref}) + v_t`.
 
     Time-indexed: block ``t`` holds the gain ``K_t`` (``nu x nx``, row by
@@ -108,11 +108,6 @@ class LinearFeedbackPolicy(Policy):
             control[row] = total
         return control
 
-    def _act(self, x: FloatArray, eta: FloatArray, t: int) -> FloatArray:
-        """Evaluate the law for one state."""
-        block = eta[None, t * self.block_size : (t + 1) * self.block_size]
-        return self.act_batch(x[None, None], block)[0, 0]
-
     def act_batch(self, x: ArrayLike, eta_t: ArrayLike) -> FloatArray:
         """The law for many candidates and states at once.
 
@@ -162,7 +157,7 @@ class LinearFeedbackPolicy(Policy):
         Returns
         -------
         Gaussian
-            A time-indexed diagonal Gaussian over ``(T * block_size,)``.
+            A diagonal Gaussian over ``(T * block_size,)``.
         """
         gain_variance = check_real(gain_variance, "gain_variance", low=0.0, low_open=True)
         feedforward_variance = check_real(
@@ -185,4 +180,4 @@ class LinearFeedbackPolicy(Policy):
             ),
             self.horizon,
         )
-        return Gaussian(mean, variance, time_steps=self.horizon)
+        return Gaussian(mean, variance)

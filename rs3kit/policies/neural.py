@@ -8,7 +8,6 @@ from __future__ import annotations
 
 from typing import Any
 
-import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -43,7 +42,7 @@ class NeuralPolicy(Policy):
     ``torch.nn.utils.parameters_to_vector`` (``D`` entries, in
     ``module.parameters()`` order). The policy is not time-indexed: the same
     weights act at every step, and the controller does not shift them. It
-    has no symbolic form, so rollouts run step by step
+    is a plain numeric :class:`~rs3kit.policies.Policy`, so rollouts run step by step
     (:class:`~rs3kit.compile.SteppedRollout`): at each time step the network
     runs once on all ``N x M`` states, each candidate with its own weights
     (``torch.func.vmap`` over ``functional_call``), and the model through
@@ -79,8 +78,6 @@ class NeuralPolicy(Policy):
     >>> policy.act_batch(np.zeros((4, 8, 2)), np.tile(eta, (4, 1))).shape
     (4, 8, 1)
     """
-
-    symbolic = False
 
     def __init__(
         self,
@@ -120,29 +117,6 @@ class NeuralPolicy(Policy):
     def time_indexed(self) -> bool:
         """Always false: one set of weights for every step."""
         return False
-
-    def symbolic_control(self, x: ca.SX, eta_t: ca.SX) -> ca.SX:
-        """Not available: a network has no CasADi form.
-
-        Parameters
-        ----------
-        x : casadi.SX of shape (nx, 1)
-            Symbolic state.
-        eta_t : casadi.SX of shape (D, 1)
-            The weights.
-
-        Returns
-        -------
-        casadi.SX of shape (nu, 1)
-            Never returns.
-
-        Raises
-        ------
-        NotImplementedError
-            Always; rollouts of a neural policy run step by step.
-        """
-        message = "NeuralPolicy has no symbolic form; its rollouts run step by step"
-        raise NotImplementedError(message)
 
     def initial_parameters(self) -> FloatArray:
         """The module's current weights, flattened.
@@ -233,10 +207,6 @@ class NeuralPolicy(Policy):
             message = f"the network returned shape {result.shape}, expected {expected}"
             raise ShapeError(message)
         return result
-
-    def _act(self, x: FloatArray, eta: FloatArray, t: int) -> FloatArray:
-        """Run the network on one state."""
-        return self.act_batch(x[None, None], eta[None])[0, 0]
 
     def __repr__(self) -> str:
         """Summarise the policy."""

@@ -7,12 +7,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rs3kit._validation import as_array
-from rs3kit.policies.base import Policy
+from rs3kit.policies.symbolic import SymbolicPolicy
 
 __all__ = ["OpenLoopPolicy"]
 
 
-class OpenLoopPolicy(Policy):
+class OpenLoopPolicy(SymbolicPolicy):
     r"""A control sequence, :math:`u_t = \eta_t`: parameters ``(T, nu)``, time-indexed.
 
     Parameters
@@ -117,7 +117,3 @@ class OpenLoopPolicy(Policy):
         states = np.asarray(x)
         blocks = np.clip(np.asarray(eta_t, dtype=np.float64), self.lower, self.upper)
         return np.repeat(blocks[:, None, :], states.shape[1], axis=1)
-
-    def _act(self, x: NDArray[np.float64], eta: NDArray[np.float64], t: int) -> NDArray[np.float64]:
-        """Read the ``t``-th control of the plan, clipped to the bounds."""
-        return np.clip(eta[t * self.nu : (t + 1) * self.nu], self.lower, self.upper)

@@ -1,13 +1,23 @@
 """Sampling distributions over flattened policy parameters ``(N, D)``.
 
 The base class :class:`SamplingDistribution` is the exponential-family
-contract for user subclasses; the built-ins are :class:`Gaussian` (fixed
+contract for user subclasses (four members to implement);
+:class:`TimeIndexedDistribution` adds the paper's shift for time-indexed
+policy parameters, and :func:`shift_blocks` shifts one time-blocked vector.
+The built-ins, all time-indexed, are :class:`Gaussian` (fixed
 covariance, diagonal or full), :class:`AdaptiveGaussian` (diagonal, variances
 searched too) and :class:`TruncatedGaussian` (box bounds, feasible samples).
 """
 
-from rs3kit.sampling.base import SamplingDistribution
+from rs3kit.sampling.base import SamplingDistribution, TimeIndexedDistribution, shift_blocks
 from rs3kit.sampling.gaussian import AdaptiveGaussian, Gaussian
 from rs3kit.sampling.truncated import TruncatedGaussian
 
-__all__ = ["AdaptiveGaussian", "Gaussian", "SamplingDistribution", "TruncatedGaussian"]
+__all__ = [
+    "AdaptiveGaussian",
+    "Gaussian",
+    "SamplingDistribution",
+    "TimeIndexedDistribution",
+    "TruncatedGaussian",
+    "shift_blocks",
+]

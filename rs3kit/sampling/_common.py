@@ -7,7 +7,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from rs3kit._validation import as_array, check_finite
 
-__all__ = ["frozen", "parameter_vector", "shift_vector"]
+__all__ = ["frozen", "parameter_vector"]
 
 FloatArray = NDArray[np.float64]
 
@@ -50,29 +50,3 @@ def parameter_vector(value: ArrayLike, name: str, dim: int | None = None) -> Flo
     array = as_array(value, name, ndim=1, shape=(dim,))
     check_finite(array, name)
     return frozen(array)
-
-
-def shift_vector(
-    current: FloatArray, initial: FloatArray, steps: int, time_steps: int
-) -> FloatArray:
-    """Shift a time-blocked vector forward and refill its tail from ``initial``.
-
-    Parameters
-    ----------
-    current : ndarray of shape (D,)
-        The vector, ``time_steps`` blocks of ``D // time_steps``.
-    initial : ndarray of shape (D,)
-        The vector the tail is re-initialised from.
-    steps : int
-        Number of blocks to drop from the front, ``1 <= steps <= time_steps``.
-    time_steps : int
-        Number of blocks.
-
-    Returns
-    -------
-    ndarray of shape (D,)
-        ``current[steps * b:]`` followed by the last ``steps`` blocks of
-        ``initial`` (``b`` the block length), read-only.
-    """
-    cut = steps * (current.shape[0] // time_steps)
-    return frozen(np.concatenate([current[cut:], initial[current.shape[0] - cut :]]))

@@ -10,8 +10,8 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import LinAlgError, cho_factor, cho_solve
 
 from rs3kit._validation import as_array, check_finite, check_real
-from rs3kit.sampling._common import frozen, parameter_vector, shift_vector
-from rs3kit.sampling.base import SamplingDistribution
+from rs3kit.sampling._common import frozen, parameter_vector
+from rs3kit.sampling.base import TimeIndexedDistribution, shift_blocks
 
 __all__ = ["AdaptiveGaussian", "Gaussian"]
 
@@ -42,7 +42,7 @@ def _positive_vector(value: ArrayLike, name: str, dim: int) -> FloatArray:
     return array
 
 
-class Gaussian(SamplingDistribution):
+class Gaussian(TimeIndexedDistribution):
     r"""Multivariate normal with a fixed covariance: only the mean is searched.
 
     Parameters
@@ -52,9 +52,6 @@ class Gaussian(SamplingDistribution):
     cov : array_like of shape (D,) or (D, D)
         The fixed covariance :math:`\Sigma`: a vector of positive variances
         (diagonal :math:`\Sigma`) or a symmetric positive-definite matrix.
-    time_steps : int, optional
-        Number of time blocks, for time-indexed parameters such as an
-        open-loop control sequence ``(T, nu)`` flattened to ``D = T * nu``.
 
     Notes
     -----
@@ -75,7 +72,7 @@ class Gaussian(SamplingDistribution):
     (5, 3)
     """
 
-    def __init__(self, mean: ArrayLike, cov: ArrayLike, *, time_steps: int | None = None) -> None:
+    def __init__(self, mean: ArrayLike, cov: ArrayLike) -> None:
         self._mean = parameter_vector(mean, "mean")
         dim = self._mean.shape[0]
         cov_array = np.asarray(cov, dtype=np.float64)
@@ -96,7 +93,7 @@ class Gaussian(SamplingDistribution):
                 raise ValueError(message) from error
             self._cov = frozen(matrix)
             self._scale = frozen(np.tril(self._factor[0]))
-        super().__init__(dim, time_steps=time_steps)
+        super().__init__(dim)
         self._initial_mean = self._mean
 
     def _with_mean(self, mean: FloatArray) -> Self:
@@ -143,6 +140,11 @@ class Gaussian(SamplingDistribution):
         r"""The mean statistics :math:`\nabla A(\theta) = \mu`, shape ``(D,)``."""
         return self._mean
 
+    @property
+    def fisher_information(self) -> FloatArray:
+        r"""The Fisher information :math:`\Sigma`: ``(D,)`` variances or the ``(D, D)`` matrix."""
+        return self._cov
+
     def _sample(self, n: int, rng: np.random.Generator) -> FloatArray:
         """Draw ``mu + L z`` with ``z`` standard normal (see base class)."""
         noise = rng.standard_normal((n, self.dim))
@@ -160,7 +162,7 @@ class Gaussian(SamplingDistribution):
 
     def _shift(self, steps: int, time_steps: int) -> Self:
         """Shift the mean, re-initialising its tail (see base class)."""
-        return self._with_mean(shift_vector(self._mean, self._initial_mean, steps, time_steps))
+        return self._with_mean(shift_blocks(self._mean, self._initial_mean, steps, time_steps))
 
     def _with_natural_parameters(self, theta: FloatArray) -> Self:
         """``mu = Sigma theta`` (see base class)."""
@@ -171,10 +173,10 @@ class Gaussian(SamplingDistribution):
     def __repr__(self) -> str:
         """Summarise the distribution."""
         kind = "diagonal" if self._factor is None else "full"
-        return f"Gaussian(dim={self.dim}, cov={kind}, time_steps={self.time_steps})"
+        return f"Gaussian(dim={self.dim}, cov={kind})"
 
 
-class AdaptiveGaussian(SamplingDistribution):
+class AdaptiveGaussian(TimeIndexedDistribution):
     r"""Normal with diagonal covariance, both mean and variances searched.
 
     Parameters
@@ -186,8 +188,6 @@ class AdaptiveGaussian(SamplingDistribution):
     min_variance : float, default 1e-12
         Floor applied to the variances after each step, so that the search
         never collapses to a point (and steps ``alpha > 1`` stay valid).
-    time_steps : int, optional
-        Number of time blocks, for time-indexed parameters.
 
     Notes
     -----
@@ -221,12 +221,11 @@ class AdaptiveGaussian(SamplingDistribution):
         variance: ArrayLike,
         *,
         min_variance: float = 1e-12,
-        time_steps: int | None = None,
     ) -> None:
         self._mean = parameter_vector(mean, "mean")
         self._variance = _positive_vector(variance, "variance", self._mean.shape[0])
         self._min_variance = check_real(min_variance, "min_variance", low=0.0, low_open=True)
-        super().__init__(self._mean.shape[0], time_steps=time_steps)
+        super().__init__(self._mean.shape[0])
         self._initial_mean = self._mean
         self._initial_variance = self._variance
 
@@ -273,6 +272,21 @@ class AdaptiveGaussian(SamplingDistribution):
         r"""The mean statistics :math:`(\mu, \mu^2 + \sigma^2)`, shape ``(2 D,)``."""
         return np.concatenate([self._mean, self._mean**2 + self._variance])
 
+    @property
+    def fisher_information(self) -> FloatArray:
+        r"""The covariance of :math:`T(\eta) = (\eta, \eta^2)`, shape ``(2 D, 2 D)``.
+
+        Per coordinate :math:`\operatorname{Var}\eta = \sigma^2`,
+        :math:`\operatorname{Cov}(\eta, \eta^2) = 2\mu\sigma^2` and
+        :math:`\operatorname{Var}\eta^2 = 4\mu^2\sigma^2 + 2\sigma^4`;
+        coordinates are independent.
+        """
+        mu, var = self._mean, self._variance
+        cross = np.diag(2.0 * mu * var)
+        return np.block(
+            [[np.diag(var), cross], [cross, np.diag(4.0 * mu**2 * var + 2.0 * var**2)]]
+        )
+
     def _sample(self, n: int, rng: np.random.Generator) -> FloatArray:
         """Draw ``mu + sigma z`` (see base class)."""
         return self._mean + rng.standard_normal((n, self.dim)) * np.sqrt(self._variance)
@@ -298,8 +312,8 @@ class AdaptiveGaussian(SamplingDistribution):
     def _shift(self, steps: int, time_steps: int) -> Self:
         """Shift mean and variances, re-initialising the tail (see base class)."""
         return self._with(
-            shift_vector(self._mean, self._initial_mean, steps, time_steps),
-            shift_vector(self._variance, self._initial_variance, steps, time_steps),
+            shift_blocks(self._mean, self._initial_mean, steps, time_steps),
+            shift_blocks(self._variance, self._initial_variance, steps, time_steps),
         )
 
     def _with_natural_parameters(self, theta: FloatArray) -> Self:

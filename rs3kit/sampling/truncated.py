@@ -9,9 +9,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rs3kit._validation import as_array, check_no_nan
-from rs3kit.sampling._common import frozen, parameter_vector, shift_vector
+from rs3kit.sampling._common import frozen, parameter_vector
 from rs3kit.sampling._truncnorm import truncnorm_moments, truncnorm_sample
-from rs3kit.sampling.base import SamplingDistribution
+from rs3kit.sampling.base import TimeIndexedDistribution, shift_blocks
 
 __all__ = ["TruncatedGaussian"]
 
@@ -23,7 +23,7 @@ FloatArray = NDArray[np.float64]
 LOCATION_MARGIN = 30.0
 
 
-class TruncatedGaussian(SamplingDistribution):
+class TruncatedGaussian(TimeIndexedDistribution):
     r"""Independent normals truncated to a box, with fixed variances.
 
     The box constraints of the controls are met by construction: every sample
@@ -38,8 +38,6 @@ class TruncatedGaussian(SamplingDistribution):
         The fixed variances :math:`\sigma^2 > 0` before truncation.
     lower, upper : array_like of shape (D,)
         The box, ``lower < upper``; either may be infinite on a coordinate.
-    time_steps : int, optional
-        Number of time blocks, for time-indexed parameters.
 
     Notes
     -----
@@ -72,8 +70,6 @@ class TruncatedGaussian(SamplingDistribution):
         variance: ArrayLike,
         lower: ArrayLike,
         upper: ArrayLike,
-        *,
-        time_steps: int | None = None,
     ) -> None:
         self._loc = parameter_vector(loc, "loc")
         dim = self._loc.shape[0]
@@ -92,7 +88,7 @@ class TruncatedGaussian(SamplingDistribution):
             message = "lower must be below upper on every coordinate"
             raise ValueError(message)
         self._check_location(self._loc)
-        super().__init__(dim, time_steps=time_steps)
+        super().__init__(dim)
         self._initial_loc = self._loc
         self._set_moments()
 
@@ -194,6 +190,11 @@ class TruncatedGaussian(SamplingDistribution):
         r"""The mean statistics: the truncated mean :math:`\nabla A(\theta)`, shape ``(D,)``."""
         return self._truncated_mean
 
+    @property
+    def fisher_information(self) -> FloatArray:
+        r"""The Fisher information: the truncated variances :math:`v`, shape ``(D,)``."""
+        return self._truncated_variance
+
     def _sample(self, n: int, rng: np.random.Generator) -> FloatArray:
         """Inverse-CDF samples inside the box (see base class)."""
         # random() lies in [0, 1 - 2**-53]; lifting 0 keeps the uniforms strictly
@@ -217,7 +218,7 @@ class TruncatedGaussian(SamplingDistribution):
 
     def _shift(self, steps: int, time_steps: int) -> Self:
         """Shift the location, re-initialising its tail (see base class)."""
-        return self._with_loc(shift_vector(self._loc, self._initial_loc, steps, time_steps))
+        return self._with_loc(shift_blocks(self._loc, self._initial_loc, steps, time_steps))
 
     def _with_natural_parameters(self, theta: FloatArray) -> Self:
         """``mu = sigma^2 theta`` (see base class)."""

@@ -12,7 +12,6 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rs3kit._validation import as_array, check_finite, check_positive_int
-from rs3kit.compile import compile_cost
 from rs3kit.costs.base import Cost
 from rs3kit.dynamics.base import Dynamics
 from rs3kit.estimation.base import Estimator
@@ -238,7 +237,9 @@ def simulate(
         if params is None
         else as_array(params, "params", ndim=1, shape=(plant.n_params,), min_size=0)
     )
-    evaluate_cost = compile_cost(cost, plant.nx, plant.nu)
+    if not isinstance(cost, Cost):
+        message = f"cost must be a Cost, got {type(cost).__name__}"
+        raise TypeError(message)
     tracker = None if estimator is None else _Tracker(plant, estimator, estimator_rng, sensor)
     controller.reset(seed)
     states = np.empty((steps + 1, plant.nx))
@@ -254,11 +255,11 @@ def simulate(
             control + std * rng.standard_normal(plant.nu), plant.control_lower, plant.control_upper
         )
         controls[k] = applied
-        running[k] = evaluate_cost.running(state, applied)
+        running[k] = float(cost.running(state, applied))
         state = plant.step(state, applied, true_params)
         states[k + 1] = state
         estimate = state if tracker is None else tracker.step(control, state, rng)
-    terminal = evaluate_cost.terminal(state)
+    terminal = float(cost.terminal(state))
     return Trajectory(
         states=states,
         controls=controls,

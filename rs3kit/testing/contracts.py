@@ -6,7 +6,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rs3kit.risk.base import RiskMeasure
-from rs3kit.sampling.base import SamplingDistribution
+from rs3kit.sampling.base import SamplingDistribution, TimeIndexedDistribution
 from rs3kit.shape.base import ShapeFunction
 
 __all__ = ["check_risk_measure", "check_sampling_distribution", "check_shape_function"]
@@ -15,7 +15,7 @@ FloatArray = NDArray[np.float64]
 
 
 def _fail(owner: object, message: str) -> AssertionError:
-    """An ``AssertionError`` naming the checked object.
+    """An ``AssertionError`` naming the checked object's class (and its summary, if it has one).
 
     Parameters
     ----------
@@ -29,7 +29,11 @@ def _fail(owner: object, message: str) -> AssertionError:
     AssertionError
         The error to raise.
     """
-    return AssertionError(f"{owner!r}: {message}")
+    name = type(owner).__name__
+    summary = repr(owner)
+    if " object at 0x" in summary or not summary.startswith(name):
+        summary = name
+    return AssertionError(f"{summary}: {message}")
 
 
 def _require(condition: bool, owner: object, message: str) -> None:
@@ -232,33 +236,60 @@ def check_shape_function(shape: ShapeFunction, *, rng: np.random.Generator) -> N
     _rejects(shape, shape, values[None, :], "2-D risks")
 
 
+def _close(a: FloatArray, b: FloatArray, rtol: float, atol: float) -> bool:
+    """``np.allclose`` for arrays of one shape (``False`` if the shapes differ)."""
+    return a.shape == b.shape and bool(np.allclose(a, b, rtol=rtol, atol=atol))
+
+
 def check_sampling_distribution(
-    distribution: SamplingDistribution, *, rng: np.random.Generator, n_samples: int = 20_000
+    distribution: SamplingDistribution,
+    *,
+    rng: np.random.Generator,
+    n_samples: int = 20_000,
+    time_steps: int | None = None,
 ) -> None:
     r"""Check a :class:`~rs3kit.sampling.SamplingDistribution` against its contract.
 
     Checks the shapes of samples ``(n, D)``, statistics ``(n, S)``, natural
-    and mean parameters ``(S,)``; that sampling is reproducible from a seed
-    and uses only the given generator; that the sample average of
-    :math:`T(\eta)` matches :attr:`mean_statistics` within 6 standard errors;
-    that the natural parameters round-trip; that a zero step and a zero
-    gradient change nothing and a step moves the mean statistics towards the
-    weighted statistics; that :meth:`shift` keeps the family and the
-    dimension; and that the inputs are not modified.
+    and mean parameters ``(S,)`` and the Fisher information ``(S,)`` or
+    ``(S, S)``; that sampling is reproducible from a seed and uses only the
+    given generator; that the sample average of :math:`T(\eta)` matches
+    :attr:`mean_statistics` within 6 standard errors, and the sample
+    covariance of :math:`T(\eta)` matches :attr:`fisher_information`
+    (within 6 standard errors of each entry); that the natural parameters
+    round-trip; that :meth:`step` is the natural-gradient step -- a small
+    step moves :math:`	heta` by :math:`lpha F^{-1} g` and the mean
+    statistics by :math:`lpha g` to first order, a zero step or gradient
+    changes nothing, the family is kept -- and the stepped distribution's
+    samples match its own moments; that :meth:`update` equals :meth:`step`
+    applied to :meth:`gradient`; for a
+    :class:`~rs3kit.sampling.TimeIndexedDistribution`, that :meth:`shift`
+    moves block ``t + tau`` to ``t`` and refills the last ``tau`` blocks
+    from the initial distribution -- in the mean and, when ``S`` is a
+    multiple of ``D`` (one statistic per coordinate and kind, as in the
+    built-ins), in every group of ``D`` mean statistics -- and that
+    ``shift(0)`` changes nothing; and that the inputs are not modified.
 
     Parameters
     ----------
     distribution : SamplingDistribution
-        The instance to check.
+        The instance to check, as constructed (a shift re-initialises blocks
+        to it).
     rng : numpy.random.Generator
         Seeds the checks.
     n_samples : int, default 20000
-        Samples for the moment check.
+        Samples for the moment checks.
+    time_steps : int, optional
+        For a time-indexed family: the number of blocks ``T`` of the shift
+        check, a divisor of ``D``. By default 1: a full shift, which must
+        give back the initial distribution. Give the policy's horizon, on an
+        instance whose fixed parts (bounds, fixed variances) are the same in
+        every block, to check that the blocks move.
 
     Raises
     ------
     AssertionError
-        If a property fails; the message says which.
+        If a property fails; the message names the class and says what broke.
     """
     d, s = distribution.dim, distribution.n_statistics
     seed = int(rng.integers(2**32))
@@ -277,27 +308,12 @@ def check_sampling_distribution(
         "used NumPy's global random state",
     )
     samples_copy = samples.copy()
-    statistics = distribution.sufficient_statistics(samples)
-    _require(
-        statistics.shape == (n_samples, s),
-        distribution,
-        f"statistics have shape {statistics.shape}",
-    )
-    mean_statistics = distribution.mean_statistics
-    _require(mean_statistics.shape == (s,), distribution, "mean_statistics is not (S,)")
-    _require(distribution.mean.shape == (d,), distribution, "mean is not (D,)")
-    standard_error = statistics.std(axis=0) / np.sqrt(n_samples)
-    deviation = np.abs(statistics.mean(axis=0) - mean_statistics)
-    _require(
-        bool((deviation <= 6 * standard_error + 1e-12).all()),
-        distribution,
-        "the sample average of T(eta) does not match mean_statistics (grad A)",
-    )
+    _check_moments(distribution, samples)
     theta = distribution.natural_parameters
     _require(theta.shape == (s,), distribution, "natural_parameters is not (S,)")
     rebuilt = distribution.with_natural_parameters(theta)
     _require(
-        bool(np.allclose(rebuilt.natural_parameters, theta, rtol=1e-10, atol=1e-12)),
+        _close(rebuilt.natural_parameters, theta, 1e-10, 1e-12),
         distribution,
         "with_natural_parameters does not round-trip",
     )
@@ -305,40 +321,156 @@ def check_sampling_distribution(
     candidates = samples[:64]
     gradient = distribution.gradient(candidates, weights)
     _require(gradient.shape == (s,), distribution, "gradient is not (S,)")
+    _check_step(distribution, gradient)
+    updated = distribution.update(candidates, weights, 0.3)
+    stepped = distribution.step(gradient, 0.3)
+    _require(
+        _close(updated.natural_parameters, stepped.natural_parameters, 1e-8, 1e-10),
+        distribution,
+        "update(eta, w, alpha) differs from step(gradient(eta, w), alpha)",
+    )
+    # A step to the farthest candidate moves the distribution by about one
+    # spread: its samples must follow its own (moved) moments.
+    farthest = np.zeros(64)
+    farthest[int(np.argmax(np.abs(candidates - distribution.mean).sum(axis=1)))] = 1.0
+    big = distribution.step(distribution.gradient(candidates, farthest), 0.5)
+    _check_moments(big, big.sample(n_samples, rng=np.random.default_rng(seed + 1)))
+    _require(bool(np.array_equal(samples, samples_copy)), distribution, "modified its input")
+    if isinstance(distribution, TimeIndexedDistribution):
+        _check_shift(distribution, stepped, 1 if time_steps is None else time_steps)
+
+
+def _check_moments(distribution: SamplingDistribution, samples: FloatArray) -> None:
+    """The sample mean and covariance of ``T(eta)`` against ``mean_statistics`` and ``F``."""
+    n, d, s = samples.shape[0], distribution.dim, distribution.n_statistics
+    statistics = distribution.sufficient_statistics(samples)
+    _require(
+        statistics.shape == (n, s), distribution, f"statistics have shape {statistics.shape}"
+    )
+    mean_statistics = np.asarray(distribution.mean_statistics)
+    _require(mean_statistics.shape == (s,), distribution, "mean_statistics is not (S,)")
+    _require(np.asarray(distribution.mean).shape == (d,), distribution, "mean is not (D,)")
+    standard_error = statistics.std(axis=0) / np.sqrt(n)
+    deviation = np.abs(statistics.mean(axis=0) - mean_statistics)
+    _require(
+        bool((deviation <= 6 * standard_error + 1e-12).all()),
+        distribution,
+        "the sample average of T(eta) does not match mean_statistics (grad A)",
+    )
+    fisher = np.asarray(distribution.fisher_information, dtype=np.float64)
+    _require(
+        fisher.shape in ((s,), (s, s)),
+        distribution,
+        f"fisher_information has shape {fisher.shape}, not (S,) or (S, S)",
+    )
+    matrix = np.diag(fisher) if fisher.ndim == 1 else fisher
+    centred = statistics - mean_statistics
+    products = centred[:, :, None] * centred[:, None, :]
+    covariance = products.mean(axis=0)
+    error = products.std(axis=0) / np.sqrt(n)
+    scale = np.sqrt(np.outer(np.diag(covariance), np.diag(covariance)))
+    _require(
+        bool((np.abs(covariance - matrix) <= 6 * error + 1e-9 * scale + 1e-12).all()),
+        distribution,
+        "fisher_information does not match the covariance of T(eta) (the Hessian of A)",
+    )
+
+
+def _check_step(distribution: SamplingDistribution, gradient: FloatArray) -> None:
+    """A step is the natural-gradient step, to first order in the step size."""
+    theta = distribution.natural_parameters
+    s = theta.shape[0]
     unchanged = distribution.step(gradient, 0.0)
     _require(
-        bool(np.allclose(unchanged.natural_parameters, theta, rtol=1e-12, atol=1e-12)),
+        _close(unchanged.natural_parameters, theta, 1e-12, 1e-12),
         distribution,
         "a zero step changed the distribution",
     )
     still = distribution.step(np.zeros(s), 0.5)
     _require(
-        bool(np.allclose(still.natural_parameters, theta, rtol=1e-12, atol=1e-12)),
+        _close(still.natural_parameters, theta, 1e-12, 1e-12),
         distribution,
         "a zero gradient changed the distribution",
     )
     moved = distribution.step(gradient, 0.1)
     _require(
-        float(moved.mean_statistics @ gradient) > float(mean_statistics @ gradient)
-        or not np.any(gradient),
-        distribution,
-        "a small step does not move the mean statistics along the gradient",
-    )
-    _require(
-        type(moved) is type(distribution) and moved.dim == d,
+        type(moved) is type(distribution) and moved.dim == distribution.dim,
         distribution,
         "step changed the family",
     )
-    _require(bool(np.array_equal(samples, samples_copy)), distribution, "modified its input")
-    if distribution.time_steps is not None:
-        shifted = distribution.shift(1)
+    fisher = np.asarray(distribution.fisher_information, dtype=np.float64)
+    matrix = np.diag(fisher) if fisher.ndim == 1 else fisher
+    expected = np.linalg.solve(matrix, gradient)
+    # First order: a tiny step, compared with F^-1 g; the error is O(alpha).
+    scale = float(np.abs(gradient).max()) or 1.0
+    for alpha in (1e-5 / scale, 1e-4 / scale):
+        small = distribution.step(gradient, alpha)
+        direction = (small.natural_parameters - theta) / alpha
+        shift = np.asarray(small.mean_statistics) - distribution.mean_statistics
+        moved_statistics = shift / alpha
+        if _close(direction, expected, 1e-3, 1e-6 * (np.abs(expected).max() + 1.0)) and _close(
+            moved_statistics, gradient, 1e-3, 1e-6 * scale
+        ):
+            return
+    raise _fail(
+        distribution,
+        "step is not the natural-gradient step: a small step must move theta by "
+        "alpha F^-1 g (F = fisher_information) and the mean statistics by alpha g",
+    )
+
+
+def _check_shift(
+    distribution: TimeIndexedDistribution, moved: SamplingDistribution, time_steps: int
+) -> None:
+    """``shift`` moves the blocks forward and refills the tail from the initial distribution."""
+    d, s = distribution.dim, distribution.n_statistics
+    _require(d % time_steps == 0, distribution, f"time_steps={time_steps} does not divide D={d}")
+    if not isinstance(moved, TimeIndexedDistribution):  # pragma: no cover - checked by step
+        raise _fail(distribution, "step changed the family")
+    theta = moved.natural_parameters
+    _require(
+        moved.shift(0, time_steps).natural_parameters.tolist() == theta.tolist(),
+        distribution,
+        "shift(0) changed the distribution",
+    )
+    block = d // time_steps
+    steps = 1 if time_steps < 3 else 2
+    shifted = moved.shift(steps, time_steps)
+    _require(
+        type(shifted) is type(distribution) and shifted.dim == d,
+        distribution,
+        "shift changed the family or the dimension",
+    )
+    keep = d - steps * block
+    # The instance checked is as constructed: it is its own initial distribution.
+    views = [("mean", shifted.mean, moved.mean, distribution.mean)]
+    if s % d == 0:
+        views.append(
+            (
+                "mean statistics",
+                shifted.mean_statistics,
+                moved.mean_statistics,
+                distribution.mean_statistics,
+            )
+        )
+    for what, ours, before, start in views:
         _require(
-            type(shifted) is type(distribution) and shifted.dim == d,
+            np.asarray(ours).shape == np.asarray(before).shape == np.asarray(start).shape,
             distribution,
-            "shift changed the family or the dimension",
+            f"shift changed the shape of the {what}",
+        )
+        groups = np.asarray(ours).size // d
+        ours_g = np.asarray(ours).reshape(groups, d)
+        before_g = np.asarray(before).reshape(groups, d)
+        start_g = np.asarray(start).reshape(groups, d)
+        _require(
+            _close(ours_g[:, :keep], before_g[:, steps * block :], 1e-9, 1e-12),
+            distribution,
+            f"shift({steps}) does not move block t + {steps} of the {what} to block t",
         )
         _require(
-            distribution.shift(0).natural_parameters.tolist() == theta.tolist(),
+            _close(ours_g[:, keep:], start_g[:, keep:], 1e-9, 1e-12),
             distribution,
-            "shift(0) changed the distribution",
+            f"shift({steps}) does not refill the tail of the {what} from the initial "
+            "distribution's last blocks",
         )

@@ -26,10 +26,11 @@ def check_dynamics(dynamics: Dynamics, *, rng: np.random.Generator) -> None:
     leading shape, broadcasting controls and parameters; that a batch equals
     its samples stepped one by one; determinism; that controls beyond the
     bounds act like the bounds (both sides); that the inputs are not modified; and that
-    bad shapes and NaN are rejected. For a
+    bad shapes and NaN are rejected; that the states of its rollout
+    (:func:`~rs3kit.compile.compile_rollout`: fused for a symbolic model,
+    stepped for a numeric one) are the iterated step. For a
     :class:`~rs3kit.dynamics.SymbolicDynamics` it also checks that the
-    compiled step agrees with the numpy backend (``rtol=1e-9``) and that a
-    compiled rollout's states are the iterated step.
+    compiled step agrees with the numpy backend (``rtol=1e-9``).
 
     Parameters
     ----------
@@ -120,24 +121,24 @@ def check_dynamics(dynamics: Dynamics, *, rng: np.random.Generator) -> None:
     bad = x.copy()
     bad[0, 0] = np.nan
     _rejects(dynamics, lambda value: dynamics.step(value, u, p), bad, "NaN states")
+    clipped = np.clip(u, dynamics.control_lower, dynamics.control_upper)
     if isinstance(dynamics, SymbolicDynamics):
-        _check_symbolic(dynamics, x, u, p, stepped)
+        from rs3kit.compile import compile_step
+
+        reference = compile_step(dynamics, backend="numpy")(x, clipped, p)
+        _require(
+            bool(np.allclose(stepped, reference, rtol=1e-9, atol=1e-12)),
+            dynamics,
+            "the compiled step differs from the numpy backend",
+        )
+    _check_rollout(dynamics, x, clipped, p)
 
 
-def _check_symbolic(
-    dynamics: SymbolicDynamics, x: np.ndarray, u: np.ndarray, p: np.ndarray, stepped: np.ndarray
-) -> None:
-    """The compiled paths of a symbolic model agree with each other."""
-    from rs3kit.compile import compile_rollout, compile_step
+def _check_rollout(dynamics: Dynamics, x: np.ndarray, clipped: np.ndarray, p: np.ndarray) -> None:
+    """The model's rollout (fused or stepped) follows its iterated step."""
+    from rs3kit.compile import compile_rollout
     from rs3kit.costs import QuadraticCost
 
-    clipped = np.clip(u, dynamics.control_lower, dynamics.control_upper)
-    reference = compile_step(dynamics, backend="numpy")(x, clipped, p)
-    _require(
-        bool(np.allclose(stepped, reference, rtol=1e-9, atol=1e-12)),
-        dynamics,
-        "the compiled step differs from the numpy backend",
-    )
     horizon = 3
     cost = QuadraticCost(np.ones(dynamics.nx), np.ones(dynamics.nu), np.zeros(dynamics.nx))
     rollout = compile_rollout(dynamics, cost, horizon)
@@ -149,5 +150,5 @@ def _check_symbolic(
         _require(
             bool(np.allclose(result.states[:, :, t + 1], state, rtol=1e-9, atol=1e-12)),
             dynamics,
-            "a compiled rollout's states are not the iterated step",
+            "a rollout's states are not the iterated step",
         )

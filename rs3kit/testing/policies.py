@@ -6,6 +6,7 @@ import casadi as ca
 import numpy as np
 
 from rs3kit.policies.base import Policy
+from rs3kit.policies.symbolic import SymbolicPolicy
 from rs3kit.testing.contracts import _rejects, _require
 
 __all__ = ["check_policy"]
@@ -16,13 +17,16 @@ def check_policy(
 ) -> None:
     """Check a policy against the :class:`~rs3kit.policies.Policy` contract.
 
-    Checks the parameter layout (``dim``, ``block_size``, :meth:`blocks`);
-    that :meth:`act` returns finite ``(nu,)`` controls, deterministically,
-    for random states and parameters; that :meth:`act_batch` on ``(N, M,
-    nx)`` states equals :meth:`act` sample by sample (to ``rtol``); for a
-    symbolic policy, that :meth:`symbolic_control` evaluated by CasADi
-    equals :meth:`act`; and that bad shapes, NaN and out-of-range steps are
-    rejected.
+    For every policy, numeric or symbolic: the parameter layout (``dim``,
+    ``block_size``, :meth:`blocks`); that :meth:`act_batch` on ``(N, M,
+    nx)`` states returns finite ``(N, M, nu)`` controls without modifying
+    its inputs, and that each candidate's controls depend on its own block
+    only (a batch equals its candidates evaluated one by one); that
+    :meth:`act` returns ``(nu,)`` controls, deterministically, equal to
+    :meth:`act_batch` sample by sample (to ``rtol``); that bad shapes, NaN
+    and out-of-range steps are rejected. For a
+    :class:`~rs3kit.policies.SymbolicPolicy`, also that
+    :meth:`symbolic_control` evaluated by CasADi equals :meth:`act`.
 
     Parameters
     ----------
@@ -60,16 +64,30 @@ def check_policy(
         f"blocks has shape {blocks.shape}, not {(n, t_max, policy.block_size)}",
     )
     law = None
-    if policy.symbolic:
+    if isinstance(policy, SymbolicPolicy):
         xs, es = ca.SX.sym("x", policy.nx), ca.SX.sym("e", policy.block_size)
         law = ca.Function("law", [xs, es], [policy.symbolic_control(xs, es)])
     for t in sorted({0, t_max - 1}):
-        batch = policy.act_batch(x, blocks[:, t])
+        x_copy, block_copy = x.copy(), np.array(blocks[:, t])
+        batch = np.asarray(policy.act_batch(x, np.array(blocks[:, t])))
         _require(
             batch.shape == (n, m, policy.nu),
             policy,
             f"act_batch returned shape {batch.shape}, not {(n, m, policy.nu)}",
         )
+        _require(bool(np.isfinite(batch).all()), policy, "act_batch returned non-finite controls")
+        _require(
+            bool(np.array_equal(x, x_copy) and np.array_equal(blocks[:, t], block_copy)),
+            policy,
+            "act_batch modified its input",
+        )
+        for i in range(n):
+            alone = np.asarray(policy.act_batch(x[i : i + 1], block_copy[i : i + 1]))
+            _require(
+                np.allclose(alone[0], batch[i], rtol=rtol, atol=rtol),
+                policy,
+                f"act_batch of candidate {i} alone differs from the batch at step {t}",
+            )
         for i in range(n):
             for j in range(m):
                 single = policy.act(x[i, j], eta[i], t)

@@ -9,7 +9,7 @@ import pytest
 import rs3kit.compile.rollout as rollout_module
 from rs3kit import ShapeError
 from rs3kit.compile import build, compile_rollout, compile_step
-from rs3kit.costs import Cost, QuadraticCost
+from rs3kit.costs import QuadraticCost, SymbolicCost
 from rs3kit.dynamics import SymbolicDynamics
 from rs3kit.exceptions import CompilationError, FallbackWarning
 from rs3kit.systems import CartPole, DoubleIntegrator, Pendulum, Quadcopter
@@ -46,8 +46,8 @@ def _by_steps(model, cost, x0, params, controls, noise):
     """Reference: the public step, one time step at a time, and the cost by CasADi."""
     x = ca.SX.sym("x", model.nx)
     u = ca.SX.sym("u", model.nu)
-    running = ca.Function("l", [x, u], [cost.running(x, u)])
-    terminal = ca.Function("g", [x], [cost.terminal(x)])
+    running = ca.Function("l", [x, u], [cost.symbolic_running(x, u)])
+    terminal = ca.Function("g", [x], [cost.symbolic_terminal(x)])
     n, horizon, _ = controls.shape
     m = x0.shape[0]
     state = np.broadcast_to(x0, (n, m, model.nx)).copy()
@@ -169,7 +169,7 @@ def test_bad_inputs_are_rejected() -> None:
         rollout(np.full((4, 2), np.inf), params, controls)
     with pytest.raises(ValueError, match="backend"):
         compile_rollout(model, cost, 10, backend="cuda")
-    with pytest.raises(TypeError, match="SymbolicDynamics"):
+    with pytest.raises(TypeError, match="dynamics must be a Dynamics"):
         compile_rollout(object(), cost, 10)
 
 
@@ -250,13 +250,13 @@ class Counter(SymbolicDynamics):
         return x + 1 + 0 * u
 
 
-class StateCost(Cost):
+class StateCost(SymbolicCost):
     """l = x (a bare state entry), g = 0."""
 
-    def running(self, x, u):
+    def symbolic_running(self, x, u):
         return x[0]
 
-    def terminal(self, x):
+    def symbolic_terminal(self, x):
         return ca.SX(0.0)
 
 
@@ -291,13 +291,13 @@ def test_sign_of_negative_zero_agrees_between_backends() -> None:
     assert states[0, 0, 1, 0] == -np.inf
 
 
-class CappedCost(Cost):
+class CappedCost(SymbolicCost):
     """A running cost capped at 100: finite even when the state is not."""
 
-    def running(self, x, u):
+    def symbolic_running(self, x, u):
         return ca.fmin(x[0] ** 2, 100.0)
 
-    def terminal(self, x):
+    def symbolic_terminal(self, x):
         return ca.SX(0.0)
 
 

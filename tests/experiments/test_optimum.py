@@ -21,9 +21,8 @@ def _controller_episode(steps: int) -> Trajectory:
     setup = replace(
         pendulum_setup(noise=0.0),
         steps=steps,
-        controller=RS3Config(
-            horizon=30, n_samples=512, n_scenarios=1, iterations=4, first_iterations=40
-        ),
+        horizon=30,
+        controller=RS3Config(n_samples=512, n_scenarios=1, n_iterations=4, first_iterations=40),
     )
     return run_episode(setup, make_controller(setup), 1000)
 

@@ -10,6 +10,7 @@ import pytest
 from rs3kit.compile import SteppedRollout, compile_rollout
 from rs3kit.costs import QuadraticCost
 from rs3kit.policies import LinearFeedbackPolicy, OpenLoopPolicy
+from rs3kit.sampling import TimeIndexedDistribution
 from rs3kit.systems import CartPole, Pendulum
 from rs3kit.testing import check_policy
 
@@ -88,7 +89,7 @@ def test_linear_feedback_wraps_angle_errors() -> None:
 def test_default_distribution_separates_gains_and_feedforward() -> None:
     policy = LinearFeedbackPolicy(2, 1, 3)
     distribution = policy.initial_distribution(gain_variance=0.1, feedforward_variance=4.0)
-    assert distribution.time_steps == 3
+    assert isinstance(distribution, TimeIndexedDistribution)
     samples = distribution.sample(20_000, rng=np.random.default_rng(0)).reshape(-1, 3, 3)
     np.testing.assert_allclose(samples.var(axis=0), np.tile([0.1, 0.1, 4.0], (3, 1)), rtol=0.05)
 
@@ -202,7 +203,7 @@ def test_the_controller_runs_feedback_and_neural_policies() -> None:
 
     model = Pendulum()
     cost = QuadraticCost([3.0, 0.01], [0.01], [0.0, 0.0], angles=(0,))
-    config = RS3Config(horizon=8, n_samples=32, n_scenarios=4, iterations=2, first_iterations=4)
+    config = RS3Config(n_samples=32, n_scenarios=4, n_iterations=2, first_iterations=4)
     noise = ControlNoise(std=[1.0], params=model.nominal_parameters)
     feedback = LinearFeedbackPolicy(2, 1, 8, angles=(0,))
     policies = [

@@ -55,9 +55,9 @@ def test_a_policy_for_another_model_is_rejected() -> None:
 
 
 def test_the_default_numeric_law_is_the_symbolic_one() -> None:
-    from rs3kit.policies import Policy
+    from rs3kit.policies import SymbolicPolicy
 
-    class Affine(Policy):
+    class Affine(SymbolicPolicy):
         """u = 2 x0 + eta_t (a time-indexed affine law)."""
 
         parameter_shape = property(lambda self: (self.horizon, 1))

@@ -12,15 +12,43 @@ FULL_COV = np.array([[1.0, 0.3, 0.0], [0.3, 0.5, -0.1], [0.0, -0.1, 2.0]])
 BUILT_INS = [
     Gaussian(np.array([1.0, -2.0, 0.5]), np.array([0.5, 1.0, 2.0])),
     Gaussian(np.array([1.0, -2.0, 0.5]), FULL_COV),
-    Gaussian(np.zeros(6), np.ones(6), time_steps=3),
+    Gaussian(np.arange(6.0), np.linspace(0.5, 2.0, 6)),
     AdaptiveGaussian(np.array([1.0, -2.0]), np.array([0.3, 2.0])),
-    AdaptiveGaussian(np.zeros(4), np.ones(4), time_steps=2),
+    AdaptiveGaussian(np.arange(4.0), np.array([0.5, 1.0, 2.0, 4.0])),
 ]
 
 
 @pytest.mark.parametrize("distribution", BUILT_INS, ids=repr)
 def test_contract(distribution: SamplingDistribution) -> None:
     check_sampling_distribution(distribution, rng=np.random.default_rng(0))
+
+
+@pytest.mark.parametrize(
+    "distribution",
+    [
+        Gaussian(np.arange(6.0), np.full(6, 0.5)),
+        Gaussian(np.arange(6.0), np.kron(np.eye(3), [[1.0, 0.3], [0.3, 0.5]])),
+        AdaptiveGaussian(np.arange(6.0), np.tile([0.5, 2.0], 3)),
+    ],
+    ids=repr,
+)
+@pytest.mark.parametrize("time_steps", [3, 6])
+def test_contract_with_the_shift(distribution: SamplingDistribution, time_steps: int) -> None:
+    check_sampling_distribution(distribution, rng=np.random.default_rng(0), time_steps=time_steps)
+
+
+def test_adaptive_fisher_information_is_the_covariance_of_the_statistics() -> None:
+    mean, variance = np.array([0.7, -1.5]), np.array([0.4, 2.0])
+    dist = AdaptiveGaussian(mean, variance)
+    statistics = dist.sufficient_statistics(dist.sample(400_000, rng=np.random.default_rng(3)))
+    np.testing.assert_allclose(
+        dist.fisher_information, np.cov(statistics.T), rtol=0.03, atol=0.03
+    )
+    # The closed form: Var eta = s2, Cov(eta, eta^2) = 2 mu s2, Var eta^2 = 4 mu^2 s2 + 2 s2^2.
+    np.testing.assert_allclose(np.diag(dist.fisher_information)[:2], variance)
+    np.testing.assert_allclose(
+        np.diag(dist.fisher_information)[2:], 4 * mean**2 * variance + 2 * variance**2
+    )
 
 
 def test_full_covariance_samples() -> None:
@@ -88,24 +116,27 @@ def test_adaptive_gaussian_variance_floor() -> None:
 def test_shift_moves_the_plan_and_reinitialises_the_tail(kind: str) -> None:
     initial = np.arange(6.0)
     if kind == "gaussian":
-        dist = Gaussian(initial, np.ones(6), time_steps=3)
+        dist = Gaussian(initial, np.ones(6))
     else:
-        dist = AdaptiveGaussian(initial, np.ones(6), time_steps=3)
+        dist = AdaptiveGaussian(initial, np.ones(6))
     moved = dist.step(np.concatenate([np.full(6, 10.0), np.zeros(dist.n_statistics - 6)]), 1.0)
     np.testing.assert_allclose(moved.mean, initial + 10.0)
-    shifted = moved.shift(1)  # blocks of 2: drop the first block
+    shifted = moved.shift(1, 3)  # blocks of 2: drop the first block
     np.testing.assert_allclose(shifted.mean, [12.0, 13.0, 14.0, 15.0, 4.0, 5.0])
-    np.testing.assert_allclose(moved.shift(3).mean, initial)
-    assert moved.shift(0) is moved
+    np.testing.assert_allclose(moved.shift(3, 3).mean, initial)
+    np.testing.assert_allclose(moved.shift(1, 6).mean, [11.0, 12.0, 13.0, 14.0, 15.0, 5.0])
+    assert moved.shift(0, 3) is moved
     with pytest.raises(ValueError, match="time_steps=3"):
-        moved.shift(4)
+        moved.shift(4, 3)
+    with pytest.raises(ValueError, match="divide"):
+        moved.shift(1, 4)
 
 
 def test_adaptive_shift_moves_variances() -> None:
-    dist = AdaptiveGaussian(np.zeros(4), np.array([1.0, 2.0, 3.0, 4.0]), time_steps=4)
+    dist = AdaptiveGaussian(np.zeros(4), np.array([1.0, 2.0, 3.0, 4.0]))
     narrowed = dist.update(np.zeros((1, 4)), np.ones(1), 0.5)
     np.testing.assert_allclose(narrowed.variance, [0.5, 1.0, 1.5, 2.0])
-    np.testing.assert_allclose(narrowed.shift(1).variance, [1.0, 1.5, 2.0, 4.0])
+    np.testing.assert_allclose(narrowed.shift(1, 4).variance, [1.0, 1.5, 2.0, 4.0])
 
 
 def test_sampling_is_reproducible_and_uses_only_the_generator() -> None:
@@ -132,8 +163,6 @@ def test_bad_construction() -> None:
         Gaussian(np.zeros((2, 1)), np.ones(2))
     with pytest.raises(ValueError, match="finite"):
         Gaussian(np.array([0.0, np.nan]), np.ones(2))
-    with pytest.raises(ValueError, match="divide"):
-        Gaussian(np.zeros(5), np.ones(5), time_steps=2)
     with pytest.raises(ValueError, match="positive"):
         AdaptiveGaussian(np.zeros(2), np.array([1.0, -1.0]))
     with pytest.raises(ValueError, match="min_variance"):
@@ -142,8 +171,8 @@ def test_bad_construction() -> None:
 
 def test_bad_calls() -> None:
     dist = Gaussian(np.zeros(2), np.ones(2))
-    with pytest.raises(ValueError, match="not time-indexed"):
-        dist.shift(1)
+    with pytest.raises(ValueError, match="divide"):
+        dist.shift(1, 3)
     with pytest.raises(ShapeError):
         dist.step(np.zeros(3), 0.1)
     with pytest.raises(ValueError, match="step_size"):

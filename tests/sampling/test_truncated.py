@@ -25,12 +25,20 @@ def _reference() -> TruncatedGaussian:
     "distribution",
     [
         _reference(),
-        TruncatedGaussian(np.zeros(4), np.full(4, 4.0), -np.ones(4), np.ones(4), time_steps=2),
+        TruncatedGaussian(np.zeros(4), np.full(4, 4.0), -np.ones(4), np.ones(4)),
     ],
     ids=repr,
 )
 def test_contract(distribution: TruncatedGaussian) -> None:
     check_sampling_distribution(distribution, rng=np.random.default_rng(0))
+
+
+def test_contract_with_the_shift() -> None:
+    # The Table 1 layout: the same bounds and variance in every block of (T, nu = 2).
+    dist = TruncatedGaussian(
+        np.tile([0.3, -0.5], 4), np.tile([4.0, 1.0], 4), np.tile([-1.0, -2.0], 4), np.full(8, 2.0)
+    )
+    check_sampling_distribution(dist, rng=np.random.default_rng(0), time_steps=4)
 
 
 def _scipy(loc: np.ndarray, variance: np.ndarray, lower: np.ndarray, upper: np.ndarray):
@@ -153,12 +161,12 @@ def test_update_concentrates_at_an_active_bound() -> None:
 
 def test_shift_and_natural_parameters() -> None:
     dist = TruncatedGaussian(
-        np.array([0.1, 0.2, 0.3, 0.4]), np.full(4, 2.0), -np.ones(4), np.ones(4), time_steps=4
+        np.array([0.1, 0.2, 0.3, 0.4]), np.full(4, 2.0), -np.ones(4), np.ones(4)
     )
     np.testing.assert_allclose(dist.natural_parameters, [0.05, 0.1, 0.15, 0.2])
     moved = dist.with_natural_parameters(np.array([0.25, 0.25, 0.25, 0.25]))
     np.testing.assert_allclose(moved.loc, [0.5, 0.5, 0.5, 0.5])
-    np.testing.assert_allclose(moved.shift(2).loc, [0.5, 0.5, 0.3, 0.4])
+    np.testing.assert_allclose(moved.shift(2, 4).loc, [0.5, 0.5, 0.3, 0.4])
 
 
 def test_bad_construction() -> None:

@@ -88,12 +88,6 @@ def test_evaluate_summarises_with_the_risk_measures() -> None:
     assert '"cvar"' in result.to_json()
 
 
-def test_the_cost_function_is_built_once_per_cost() -> None:
-    from rs3kit.compile import compile_cost
-
-    cost = QuadraticCost([1.0, 1.0], [1.0], [0.0, 0.0])
-    assert compile_cost(cost, 2, 1) is compile_cost(cost, 2, 1)
-    assert compile_cost(cost, 2, 1) is not compile_cost(
-        QuadraticCost([1.0, 1.0], [1.0], [0.0, 0.0]), 2, 1
-    )
-    assert compile_cost(cost, 2, 1).running([1.0, 2.0], [3.0]) == 14.0
+def test_the_episode_cost_is_the_numeric_cost_of_the_trajectory() -> None:
+    cost = QuadraticCost([1.0, 2.0], [3.0], [0.0, 0.0])
+    assert float(cost.running([1.0, 2.0], [3.0])) == 1.0 + 8.0 + 27.0

@@ -4,7 +4,13 @@ import numpy as np
 import pytest
 
 from rs3kit.risk import Expectation, RiskMeasure
-from rs3kit.sampling import Gaussian
+from rs3kit.sampling import (
+    AdaptiveGaussian,
+    Gaussian,
+    SamplingDistribution,
+    TimeIndexedDistribution,
+    shift_blocks,
+)
 from rs3kit.shape import Exponential, ShapeFunction
 from rs3kit.testing import check_risk_measure, check_sampling_distribution, check_shape_function
 
@@ -150,6 +156,93 @@ class WrongWayStep(Gaussian):
         return self._with_mean(self.mean - step_size * gradient)
 
 
+class PlainGradientStep(Gaussian):
+    """The paper's literal plain-gradient step, scaled by 25: theta + 25 alpha g."""
+
+    def _step(self, gradient, step_size):
+        return self._with_natural_parameters(self.natural_parameters + 25 * step_size * gradient)
+
+
+class WrongFisher(Gaussian):
+    """Claims twice the covariance as its Fisher information (and steps by it)."""
+
+    @property
+    def fisher_information(self):
+        return 2.0 * self.cov
+
+    def _step(self, gradient, step_size):
+        return self._with_mean(self.mean + 0.5 * step_size * gradient)
+
+
+class StaleUpdate(Gaussian):
+    """update forgets the step size."""
+
+    def _update(self, eta, weights, step_size):
+        return self._with_mean(weights @ eta)
+
+
+class ShiftBackwards(Gaussian):
+    """Shifts the blocks the wrong way (block t - 1 moves to t)."""
+
+    def _shift(self, steps, time_steps):
+        block = self.dim // time_steps
+        head = self._initial_mean[: block * steps]
+        return self._with_mean(np.concatenate([head, self.mean[: -block * steps]]))
+
+
+class ShiftKeepsTail(Gaussian):
+    """Moves the blocks but does not re-initialise the tail (repeats the last block)."""
+
+    def _shift(self, steps, time_steps):
+        block = self.dim // time_steps
+        kept, last = self.mean[block * steps :], self.mean[-block:]
+        return self._with_mean(np.concatenate([kept, np.tile(last, steps)]))
+
+
+class ShiftMeanOnly(AdaptiveGaussian):
+    """Shifts the mean but leaves the variances in place."""
+
+    def _shift(self, steps, time_steps):
+        mean = shift_blocks(self._mean, self._initial_mean, steps, time_steps)
+        return self._with(mean, self._variance)
+
+
+class UnitNormal(SamplingDistribution):
+    """The minimal family: four members, the base class holds theta."""
+
+    def __init__(self, mean):
+        super().__init__(len(mean), natural_parameters=mean)
+
+    @property
+    def mean_statistics(self):
+        return self.natural_parameters
+
+    @property
+    def fisher_information(self):
+        return np.ones(self.dim)
+
+    def _sample(self, n, rng):
+        return self.natural_parameters + rng.standard_normal((n, self.dim))
+
+    def _sufficient_statistics(self, eta):
+        return eta
+
+
+class TimeUnitNormal(TimeIndexedDistribution, UnitNormal):
+    """The same family, time-indexed: the shift comes from the base class."""
+
+
+class StaleSampler(UnitNormal):
+    """Caches its mean at construction, so a step (a copy with new theta) samples the old one."""
+
+    def __init__(self, mean):
+        super().__init__(mean)
+        self._cached = np.array(mean, dtype=float)
+
+    def _sample(self, n, rng):
+        return self._cached + rng.standard_normal((n, self.dim))
+
+
 @pytest.mark.parametrize(
     ("distribution", "message"),
     [
@@ -157,10 +250,51 @@ class WrongWayStep(Gaussian):
         (GlobalRandom(np.zeros(2), np.ones(2)), "reproducible|global random state"),
         (NotReproducible(np.zeros(2), np.ones(2)), "not reproducible"),
         (BrokenRoundTrip(np.ones(2), np.full(2, 4.0)), "round-trip"),
-        (WrongWayStep(np.zeros(2), np.ones(2)), "along the gradient"),
+        (WrongWayStep(np.zeros(2), np.ones(2)), "natural-gradient step"),
+        (PlainGradientStep(np.zeros(4), np.full(4, 4.0)), "natural-gradient step"),
+        (WrongFisher(np.zeros(2), np.ones(2)), "fisher_information"),
+        (StaleUpdate(np.zeros(2), np.ones(2)), "update"),
+        (StaleSampler(np.zeros(2)), "mean_statistics"),
     ],
     ids=lambda value: type(value).__name__ if not isinstance(value, str) else value,
 )
 def test_sampling_check_catches(distribution: Gaussian, message: str) -> None:
     with pytest.raises(AssertionError, match=message):
         check_sampling_distribution(distribution, rng=rng())
+
+
+@pytest.mark.parametrize(
+    ("distribution", "message"),
+    [
+        (ShiftBackwards(np.arange(6.0), np.ones(6)), "block t \\+ 2 of the mean"),
+        (ShiftKeepsTail(np.arange(6.0), np.ones(6)), "tail of the mean"),
+        (ShiftMeanOnly(np.zeros(6), np.full(6, 2.0)), "of the mean statistics"),
+    ],
+    ids=lambda value: type(value).__name__ if not isinstance(value, str) else value,
+)
+def test_shift_check_catches(distribution: Gaussian, message: str) -> None:
+    with pytest.raises(AssertionError, match=message):
+        check_sampling_distribution(distribution, rng=rng(), time_steps=6)
+
+
+def test_the_minimal_families_pass_and_shift() -> None:
+    check_sampling_distribution(UnitNormal(np.array([0.0, 1.0])), rng=rng())
+    family = TimeUnitNormal(np.arange(6.0))
+    check_sampling_distribution(family, rng=rng(), time_steps=3)
+    moved = family.step(np.full(6, 10.0), 1.0)
+    np.testing.assert_allclose(moved.mean, np.arange(6.0) + 10.0)
+    np.testing.assert_allclose(moved.shift(1, 3).mean, [12.0, 13.0, 14.0, 15.0, 4.0, 5.0])
+
+
+def test_failure_messages_name_the_class() -> None:
+    class Anonymous(UnitNormal):
+        def __repr__(self):
+            return object.__repr__(self)
+
+        @property
+        def mean_statistics(self):
+            return self.natural_parameters + 1.0
+
+    with pytest.raises(AssertionError, match=r"^Anonymous: ") as caught:
+        check_sampling_distribution(Anonymous(np.zeros(2)), rng=rng())
+    assert "0x" not in str(caught.value)

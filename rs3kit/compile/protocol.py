@@ -1,0 +1,138 @@
+"""The :class:`Rollout` protocol: what the controller needs of a batched rollout."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = ["RecordingRollout", "Rollout", "RolloutResult"]
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class RolloutResult:
+    """Trajectories of a batch of rollouts.
+
+    Parameters
+    ----------
+    costs : ndarray of shape (N, M)
+        Trajectory costs (``+inf`` for diverged ones).
+    states : ndarray of shape (N, M, T + 1, nx)
+        States, the initial ones first.
+    controls : ndarray of shape (N, M, T, nu)
+        The applied controls: planned plus noise, clipped to the bounds.
+    """
+
+    costs: FloatArray
+    states: FloatArray
+    controls: FloatArray
+
+
+@runtime_checkable
+class Rollout(Protocol):
+    r"""A batched rollout: ``N`` candidate policies, each in the same ``M`` scenarios.
+
+    Anything with this call signature and the attributes ``horizon``,
+    ``nx`` and ``nu`` can be given to
+    :class:`~rs3kit.RS3Controller` (``rollout=``). It must be a
+    deterministic function of its inputs (disturbances are inputs), and
+    apply ``u_t = clip(pi(x_t, eta_t) + w_t)`` with the model's control
+    bounds. :func:`~rs3kit.compile.compile_rollout` builds the fastest
+    built-in that applies: the fused C kernel
+    (:class:`~rs3kit.compile.CompiledRollout`, a symbolic model, cost and
+    policy) or the stepped one (:class:`~rs3kit.compile.SteppedRollout`,
+    any model, cost and policy, one batched call of each per time step).
+
+    Parameters
+    ----------
+    *args, **kwargs
+        Protocols take no construction arguments of their own.
+
+    Attributes
+    ----------
+    horizon : int
+        The number of steps ``T``.
+    nx, nu : int
+        State and control dimensions of the model.
+    """
+
+    horizon: int
+    nx: int
+    nu: int
+
+    def __call__(
+        self,
+        x0: ArrayLike,
+        params: ArrayLike | None,
+        blocks: ArrayLike,
+        noise: ArrayLike | None = None,
+    ) -> FloatArray:
+        """Trajectory costs of every candidate in every scenario.
+
+        Parameters
+        ----------
+        x0 : array_like of shape (M, nx)
+            Initial state of each scenario.
+        params : array_like of shape (M, n_params) or None
+            Model parameters of each scenario (``None``: nominal).
+        blocks : array_like of shape (N, T, block_size)
+            Each candidate's policy parameters, laid out by
+            :meth:`Policy.blocks <rs3kit.policies.Policy.blocks>` (for an
+            open-loop plan the planned controls ``(N, T, nu)``).
+        noise : array_like of shape (M, T, nu) or (N, M, T, nu), optional
+            Additive control noise: shared by all candidates (common random
+            numbers) or one per candidate and scenario; ``None``: none.
+
+        Returns
+        -------
+        ndarray of shape (N, M)
+            ``g(x_T) + sum_t l(x_t, u_t)``; ``+inf`` where the trajectory
+            diverged.
+        """
+        ...  # pragma: no cover - a protocol
+
+
+@runtime_checkable
+class RecordingRollout(Rollout, Protocol):
+    """A :class:`Rollout` that can also return the states and applied controls.
+
+    Both built-ins are recording rollouts; the controller needs only
+    :class:`Rollout`, plots and diagnostics use :meth:`trajectories`.
+
+    Parameters
+    ----------
+    *args, **kwargs
+        Protocols take no construction arguments of their own.
+    """
+
+    def trajectories(
+        self,
+        x0: ArrayLike,
+        params: ArrayLike | None,
+        blocks: ArrayLike,
+        noise: ArrayLike | None = None,
+    ) -> RolloutResult:
+        """Costs, states and applied controls of every rollout.
+
+        Parameters
+        ----------
+        x0 : array_like of shape (M, nx)
+            Initial state of each scenario.
+        params : array_like of shape (M, n_params) or None
+            Model parameters of each scenario (``None``: nominal).
+        blocks : array_like of shape (N, T, block_size)
+            Each candidate's policy parameters.
+        noise : array_like of shape (M, T, nu) or (N, M, T, nu), optional
+            Additive control noise.
+
+        Returns
+        -------
+        RolloutResult
+            Costs ``(N, M)``, states ``(N, M, T + 1, nx)`` and applied
+            controls ``(N, M, T, nu)``.
+        """
+        ...  # pragma: no cover - a protocol
