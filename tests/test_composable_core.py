@@ -18,6 +18,7 @@ from rs3kit import (
     RS3Config,
     RS3Controller,
     SearchConfig,
+    ShapeError,
     StochasticSearch,
     TruncatedGaussian,
 )
@@ -340,3 +341,25 @@ def test_a_numeric_policy_needs_only_three_members() -> None:
     np.testing.assert_allclose(policy.act(np.array([0.5, 0.0]), np.array([2.0]), 3), np.tanh([1.0]))
     with pytest.raises(TypeError, match="abstract"):
         type("Incomplete", (Policy,), {})(2, 1, 6)
+
+
+class ColumnCost(NumpyQuadratic):
+    """Returns the stage costs as a column (B, 1)."""
+
+    def _running(self, x, u):
+        return super()._running(x, u)[:, None]
+
+
+class FlatStep(NumpyPendulum):
+    """Returns the next states flattened."""
+
+    def _step(self, x, u, p):
+        return super()._step(x, u, p).ravel()
+
+
+def test_the_stepped_rollout_names_a_cost_or_model_of_the_wrong_shape() -> None:
+    x0, params, controls = _inputs(np.random.default_rng(0), horizon=4)
+    with pytest.raises(ShapeError, match=r"cost _running of ColumnCost returned shape \(80, 1\)"):
+        compile_rollout(NumpyPendulum(), ColumnCost(), 4)(x0, params, controls)
+    with pytest.raises(ShapeError, match=r"model step of FlatStep returned shape \(160,\)"):
+        compile_rollout(FlatStep(), COST, 4)(x0, params, controls)

@@ -61,7 +61,12 @@ figure.tight_layout()
 from rs3kit.experiments import make_controller, run_episode
 
 episode = run_episode(setup, make_controller(setup), seed=1000)
-print(f"final angle {episode.states[-1, 0]:.3f} rad, cost {episode.total_cost:.1f}")
+final_angle = episode.states[-1, 0]
+from_upright = (final_angle + np.pi) % (2 * np.pi) - np.pi  # the angle wrapped to [-pi, pi)
+print(
+    f"final angle {final_angle:.3f} rad ({from_upright:+.3f} rad from upright), "
+    f"cost {episode.total_cost:.1f}"
+)
 time = 0.05 * np.arange(episode.states.shape[0])
 figure, (top, bottom) = plt.subplots(2, 1, sharex=True, figsize=(6, 4))
 top.plot(time, episode.states[:, 0])

@@ -130,16 +130,29 @@ class SteppedRollout(BatchedRollout):
                     planned = planned + (noise_c[:, t] if noise_c.ndim == 3 else noise_c[:, :, t])
                 applied = np.clip(planned, lower, upper).reshape(rows, d.nu)
                 flat = x.reshape(rows, d.nx)
-                total += self.cost._running(flat, applied)
-                x = np.asarray(self._advance(flat, applied, p)).reshape(n, m, d.nx)
+                total += self._checked(self.cost._running(flat, applied), (rows,), "cost _running")
+                moved = self._checked(self._advance(flat, applied, p), (rows, d.nx), "model step")
+                x = moved.reshape(n, m, d.nx)
                 if states is not None and applied_all is not None:
                     states[:, :, t + 1] = x
                     applied_all[:, :, t] = applied.reshape(n, m, d.nu)
             flat = x.reshape(rows, d.nx)
-            total += self.cost._terminal(flat)
+            total += self._checked(self.cost._terminal(flat), (rows,), "cost _terminal")
         diverged = ~np.isfinite(total) | ~np.isfinite(flat).all(axis=1)
         costs = np.where(diverged, np.inf, total).reshape(n, m)
         return costs, states, applied_all
+
+    def _checked(self, value: ArrayLike, shape: tuple[int, ...], what: str) -> FloatArray:
+        """``value`` as float64 of ``shape``, or a :class:`ShapeError` naming the culprit."""
+        array = np.asarray(value, dtype=np.float64)
+        if array.shape != shape:
+            owner = self.dynamics if what == "model step" else self.cost
+            message = (
+                f"the {what} of {type(owner).__name__} returned shape {array.shape}, "
+                f"expected {shape}"
+            )
+            raise ShapeError(message)
+        return array
 
     def __repr__(self) -> str:
         """Summarise the rollout."""

@@ -15,6 +15,9 @@ __all__ = ["SymbolicCost"]
 
 FloatArray = NDArray[np.float64]
 
+# Batch sizes whose mapped CasADi function is kept (a rollout uses one or two).
+_MAPS_KEPT = 8
+
 
 class SymbolicCost(Cost):
     r"""A cost whose stage and terminal terms are CasADi SX expressions.
@@ -72,10 +75,13 @@ class SymbolicCost(Cost):
             The terminal cost.
         """
 
-    def _function(self, nx: int, nu: int | None) -> ca.Function:
-        """The CasADi function of the stage (``nu`` given) or terminal term, built once."""
+    def _function(self, nx: int, nu: int | None, batch: int) -> ca.Function:
+        """The stage (``nu`` given) or terminal term mapped over ``batch`` rows, built once."""
         cache: dict[tuple[int, int | None], ca.Function] = self.__dict__.setdefault(
             "_numeric_functions", {}
+        )
+        maps: dict[tuple[int, int | None, int], ca.Function] = self.__dict__.setdefault(
+            "_numeric_maps", {}
         )
         if (nx, nu) not in cache:
             x = ca.SX.sym("x", nx)
@@ -89,18 +95,22 @@ class SymbolicCost(Cost):
                 message = f"{type(self).__name__}.{name} must return a scalar, got {value.shape}"
                 raise ShapeError(message)
             cache[(nx, nu)] = ca.Function(name, inputs, [value])
-        return cache[(nx, nu)]
+        if (nx, nu, batch) not in maps:
+            if len(maps) >= _MAPS_KEPT:
+                maps.clear()
+            maps[(nx, nu, batch)] = cache[(nx, nu)].map(batch)
+        return maps[(nx, nu, batch)]
 
     def _running(self, x: FloatArray, u: FloatArray) -> FloatArray:
         """Evaluate :meth:`symbolic_running` on ``(B, nx), (B, nu)`` rows."""
-        function = self._function(x.shape[1], u.shape[1])
         if x.shape[0] == 0:
             return np.empty(0)
-        return np.asarray(function.map(x.shape[0])(x.T, u.T), dtype=np.float64).reshape(-1)
+        function = self._function(x.shape[1], u.shape[1], x.shape[0])
+        return np.asarray(function(x.T, u.T), dtype=np.float64).reshape(-1)
 
     def _terminal(self, x: FloatArray) -> FloatArray:
         """Evaluate :meth:`symbolic_terminal` on ``(B, nx)`` rows."""
-        function = self._function(x.shape[1], None)
         if x.shape[0] == 0:
             return np.empty(0)
-        return np.asarray(function.map(x.shape[0])(x.T), dtype=np.float64).reshape(-1)
+        function = self._function(x.shape[1], None, x.shape[0])
+        return np.asarray(function(x.T), dtype=np.float64).reshape(-1)

@@ -64,11 +64,15 @@ class Dynamics(ABC):
       it acts;
     - the nominal parameters are finite.
 
-    Subclasses implement :meth:`_step` on flattened, validated arrays. Models
-    written as CasADi expressions subclass
+    Subclasses implement :meth:`_step` on flattened, validated arrays (a
+    *numeric* model: numpy, torch, anything that returns an array); the
+    controller rolls it out with :class:`~rs3kit.compile.SteppedRollout`,
+    one batched ``_step`` call over all ``N x M`` states per time step.
+    Models written as CasADi expressions subclass
     :class:`~rs3kit.dynamics.SymbolicDynamics` instead, which implements
-    :meth:`_step` with a compiled kernel and can be rolled out by
-    :func:`rs3kit.compile.compile_rollout`.
+    :meth:`_step` with a compiled kernel and is fused with a symbolic cost
+    and policy into one generated rollout kernel. Both kinds work with
+    :func:`rs3kit.compile.compile_rollout` and :class:`~rs3kit.RS3Controller`.
     """
 
     def __init__(
@@ -239,9 +243,12 @@ class Dynamics(ABC):
 
     @abstractmethod
     def _step(self, x: FloatArray, u: FloatArray, params: FloatArray) -> FloatArray:
-        """Advance validated, flattened samples: ``(B, nx), (B, nu), (B, n_params) -> (B, nx)``.
+        """Advance flattened samples: ``(B, nx), (B, nu), (B, n_params) -> (B, nx)``.
 
-        The controls are already clipped to the bounds.
+        The controls are already clipped to the bounds. Through :meth:`step`
+        the inputs are validated and finite; a rollout passes the rows of
+        diverged trajectories on as they are (non-finite), so return
+        non-finite states for them rather than raising.
         """
 
     def __repr__(self) -> str:

@@ -14,6 +14,9 @@ __all__ = ["SymbolicPolicy"]
 
 FloatArray = NDArray[np.float64]
 
+# Batch sizes whose mapped CasADi function is kept (a rollout uses one or two).
+_MAPS_KEPT = 8
+
 
 class SymbolicPolicy(Policy):
     r"""A policy whose law is a CasADi expression: fused into the compiled rollout.
@@ -53,6 +56,7 @@ class SymbolicPolicy(Policy):
     def __init__(self, nx: int, nu: int, horizon: int) -> None:
         super().__init__(nx, nu, horizon)
         self._law: ca.Function | None = None  # the numeric law, built on first use
+        self._maps: dict[int, ca.Function] = {}  # the law mapped over a batch, by batch size
 
     @abstractmethod
     def symbolic_control(self, x: ca.SX, eta_t: ca.SX) -> ca.SX:
@@ -92,7 +96,11 @@ class SymbolicPolicy(Policy):
         if self._law is None:
             xs, es = ca.SX.sym("x", self.nx), ca.SX.sym("e", self.block_size)
             self._law = ca.Function("law", [xs, es], [ca.SX(self.symbolic_control(xs, es))])
-        columns = self._law.map(n * m)(
+        if n * m not in self._maps:
+            if len(self._maps) >= _MAPS_KEPT:
+                self._maps.clear()
+            self._maps[n * m] = self._law.map(n * m)
+        columns = self._maps[n * m](
             states.reshape(n * m, self.nx).T, np.repeat(blocks, m, axis=0).T
         )
         return np.asarray(columns, dtype=np.float64).T.reshape(n, m, self.nu)
