@@ -233,6 +233,11 @@ def load_library(source: str, *, strict: bool) -> ctypes.CDLL:
         return _LOADED[target]
     if not target.exists():
         _compile(source, flags, libraries, target)
+    # Threads that wait for work sleep instead of spinning: a spinning OpenMP
+    # worker steals the core a descheduled sibling (or another job) needs.
+    # libgomp reads this when it is first loaded, with the first kernel; a
+    # value the user set is kept.
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     library = ctypes.CDLL(str(target))
     _LOADED[target] = library
     return library

@@ -201,7 +201,7 @@ int rs3_rollout(long N, long M, long T, int threads,
 {{
     const long S = N * M;
     const long blocks = (S + L - 1) / L;
-    #pragma omp parallel for schedule(static) num_threads(threads)
+    #pragma omp parallel for schedule(dynamic, 4) num_threads(threads)
     for (long b = 0; b < blocks; ++b) {{
         double X[{nx}][L], P[{n_p}][L], UA[{nu}][L], C[L];
         long uoff[L], woff[L], sidx[L];
@@ -278,7 +278,7 @@ int rs3_step(long B, int threads, const double *x, const double *u, const double
              double *out)
 {{
     const long blocks = (B + L - 1) / L;
-    #pragma omp parallel for schedule(static) num_threads(threads)
+    #pragma omp parallel for schedule(dynamic, 4) num_threads(threads)
     for (long b = 0; b < blocks; ++b) {{
         double Y[{nx}][L];
         long sidx[L];

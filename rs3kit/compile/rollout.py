@@ -43,8 +43,13 @@ Backend = Literal["auto", "c", "numpy"]
 _DOUBLE_P = ctypes.POINTER(ctypes.c_double)
 _warned_fallback = False
 
-# Below this many sample-steps a second thread costs more than it saves.
-_PARALLEL_MIN_WORK = 20_000
+# Work per thread, in instruction-sample-steps (sample-steps times the
+# program's instructions), below which another thread costs more than it
+# saves. Measured on the 2-core development machine (benchmarks/threads.py):
+# one and two threads break even near 1e6 (about 0.1 ms on one core: the
+# pendulum at 10 000 sample-steps, the cart-pole at 3 000); at 1.5e6 the
+# second thread gains about 20 %.
+_PARALLEL_MIN_WORK = 1_500_000
 
 
 def _pointer(array: FloatArray | None) -> ctypes._Pointer | None:  # type: ignore[type-arg]
@@ -53,18 +58,22 @@ def _pointer(array: FloatArray | None) -> ctypes._Pointer | None:  # type: ignor
 
 
 def _threads(work: int, requested: int | None) -> int:
-    """The OpenMP thread count for ``work`` sample-steps.
+    """The OpenMP thread count for ``work`` instruction-sample-steps.
 
-    ``RS3KIT_NUM_THREADS`` caps it for the process (sweep workers set it to 1:
-    their parallelism is across episodes).
+    Each thread gets at least ``_PARALLEL_MIN_WORK``, up to the cores this
+    process may use; ``RS3KIT_NUM_THREADS`` caps it for the process (sweep
+    workers set it to 1: their parallelism is across episodes). An explicit
+    ``requested`` count wins.
     """
     if requested is not None:
         return requested
     cap = os.environ.get("RS3KIT_NUM_THREADS")
     if cap is not None and cap.isdigit() and int(cap) > 0:
-        return 1 if work < _PARALLEL_MIN_WORK else int(cap)
-    available = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    return 1 if work < _PARALLEL_MIN_WORK else max(1, available or 1)
+        limit = int(cap)
+    else:
+        cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+        limit = max(1, cores or 1)
+    return max(1, min(limit, work // _PARALLEL_MIN_WORK))
 
 
 def _resolve_backend(backend: Backend, build: object) -> tuple[str, object]:
@@ -296,7 +305,8 @@ class CompiledRollout(BatchedRollout):
     library : ctypes.CDLL or None
         The compiled kernel, for the ``"c"`` backend.
     num_threads : int or None
-        OpenMP threads (``None``: all cores for large batches, one for small).
+        OpenMP threads (``None``: chosen per call from the work, see
+        :func:`compile_rollout`).
     policy : SymbolicPolicy or None
         The control law in the loop (``None``: open loop).
     """
@@ -392,7 +402,7 @@ class CompiledRollout(BatchedRollout):
             n,
             m,
             horizon,
-            _threads(n * m * horizon, self.num_threads),
+            _threads(n * m * horizon * len(self._stage.nodes), self.num_threads),
             _pointer(x0_c),
             _pointer(params_c),
             _pointer(controls_c),
@@ -461,8 +471,13 @@ def compile_rollout(
         inverse trigonometric and hyperbolic functions may differ from libm
         in the last bit. Slower.
     num_threads : int, optional
-        OpenMP threads of the fused kernel; default all cores for batches
-        above 20 000 sample-steps, one below.
+        OpenMP threads of the fused kernel. By default each call chooses from
+        its work (``N M T`` times the instructions per step): one thread
+        below about 1.5 million instruction-sample-steps per thread (the
+        break-even point measured on a 2-core machine), more above, up to the
+        cores available or ``RS3KIT_NUM_THREADS``. Idle threads wait
+        passively (``OMP_WAIT_POLICY=PASSIVE`` unless set), so a busy machine
+        does not make a step slower than one thread would.
     policy : Policy, optional
         The control law in the loop, ``u_t = clip(pi(x_t, eta_t) + w_t)``;
         open loop by default.
@@ -628,7 +643,7 @@ class CompiledStep:
         out = np.empty((x.shape[0], self.dynamics.nx))
         self._kernel(
             x.shape[0],
-            _threads(x.shape[0], None),
+            _threads(x.shape[0] * len(self._program.nodes), None),
             _pointer(x),
             _pointer(u),
             _pointer(params),

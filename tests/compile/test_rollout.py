@@ -339,3 +339,36 @@ def test_fallback_when_the_compiler_cannot_build(monkeypatch, tmp_path) -> None:
     finally:
         build.compiler.cache_clear()
         build.vector_math_available.cache_clear()
+
+
+@pytest.mark.parametrize("n", [4, 512])
+def test_thread_counts_give_bit_identical_costs(n: int) -> None:
+    model, cost = CASES["cartpole"]
+    rng = np.random.default_rng(3)
+    x0 = 0.1 * rng.normal(size=(8, model.nx))
+    controls = rng.uniform(-15.0, 15.0, size=(n, 30, model.nu))
+    noise = rng.normal(size=(n, 8, 30, model.nu))
+    costs = [
+        compile_rollout(model, cost, 30, num_threads=threads, backend="c").trajectories(
+            x0, None, controls, noise
+        )
+        for threads in (1, 2, 3, None)
+    ]
+    for other in costs[1:]:
+        np.testing.assert_array_equal(other.costs, costs[0].costs)
+        np.testing.assert_array_equal(other.states, costs[0].states)
+
+
+def test_the_thread_count_follows_the_work(monkeypatch) -> None:
+    monkeypatch.delenv("RS3KIT_NUM_THREADS", raising=False)
+    monkeypatch.setattr(rollout_module.os, "sched_getaffinity", lambda pid: {0, 1, 2, 3})
+    minimum = rollout_module._PARALLEL_MIN_WORK
+    assert rollout_module._threads(minimum - 1, None) == 1
+    assert rollout_module._threads(2 * minimum, None) == 2
+    assert rollout_module._threads(100 * minimum, None) == 4
+    assert rollout_module._threads(1, 3) == 3  # an explicit count wins
+    monkeypatch.setenv("RS3KIT_NUM_THREADS", "1")
+    assert rollout_module._threads(100 * minimum, None) == 1
+    monkeypatch.setenv("RS3KIT_NUM_THREADS", "2")
+    assert rollout_module._threads(100 * minimum, None) == 2
+    assert rollout_module._threads(minimum, None) == 1
