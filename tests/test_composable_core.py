@@ -359,7 +359,7 @@ class FlatStep(NumpyPendulum):
 
 def test_the_stepped_rollout_names_a_cost_or_model_of_the_wrong_shape() -> None:
     x0, params, controls = _inputs(np.random.default_rng(0), horizon=4)
-    with pytest.raises(ShapeError, match=r"cost _running of ColumnCost returned shape \(80, 1\)"):
+    with pytest.raises(ShapeError, match=r"ColumnCost\._running returned shape \(80, 1\)"):
         compile_rollout(NumpyPendulum(), ColumnCost(), 4)(x0, params, controls)
-    with pytest.raises(ShapeError, match=r"model step of FlatStep returned shape \(160,\)"):
+    with pytest.raises(ShapeError, match=r"FlatStep\._step returned shape \(160,\)"):
         compile_rollout(FlatStep(), COST, 4)(x0, params, controls)

@@ -119,37 +119,33 @@ class SteppedRollout(BatchedRollout):
             states[:, :, 0] = x
         with np.errstate(all="ignore"):
             for t in range(horizon):
-                planned = np.asarray(policy.act_batch(x, controls_c[:, t]), dtype=np.float64)
-                if planned.shape != (n, m, d.nu):
-                    message = (
-                        f"{type(policy).__name__}.act_batch returned shape {planned.shape}, "
-                        f"expected {(n, m, d.nu)}"
-                    )
-                    raise ShapeError(message)
+                law = policy.act_batch(x, controls_c[:, t])
+                planned = self._checked(law, (n, m, d.nu), policy, "act_batch")
                 if noise_c is not None:
                     planned = planned + (noise_c[:, t] if noise_c.ndim == 3 else noise_c[:, :, t])
                 applied = np.clip(planned, lower, upper).reshape(rows, d.nu)
                 flat = x.reshape(rows, d.nx)
-                total += self._checked(self.cost._running(flat, applied), (rows,), "cost _running")
-                moved = self._checked(self._advance(flat, applied, p), (rows, d.nx), "model step")
-                x = moved.reshape(n, m, d.nx)
+                running = self.cost._running(flat, applied)
+                total += self._checked(running, (rows,), self.cost, "_running")
+                moved = self._advance(flat, applied, p)
+                x = self._checked(moved, (rows, d.nx), d, "_step").reshape(n, m, d.nx)
                 if states is not None and applied_all is not None:
                     states[:, :, t + 1] = x
                     applied_all[:, :, t] = applied.reshape(n, m, d.nu)
             flat = x.reshape(rows, d.nx)
-            total += self._checked(self.cost._terminal(flat), (rows,), "cost _terminal")
+            total += self._checked(self.cost._terminal(flat), (rows,), self.cost, "_terminal")
         diverged = ~np.isfinite(total) | ~np.isfinite(flat).all(axis=1)
         costs = np.where(diverged, np.inf, total).reshape(n, m)
         return costs, states, applied_all
 
-    def _checked(self, value: ArrayLike, shape: tuple[int, ...], what: str) -> FloatArray:
-        """``value`` as float64 of ``shape``, or a :class:`ShapeError` naming the culprit."""
+    @staticmethod
+    def _checked(value: ArrayLike, shape: tuple[int, ...], owner: object, what: str) -> FloatArray:
+        """``value`` as float64 of ``shape``, or a :class:`ShapeError` naming ``owner.what``."""
         array = np.asarray(value, dtype=np.float64)
         if array.shape != shape:
-            owner = self.dynamics if what == "model step" else self.cost
             message = (
-                f"the {what} of {type(owner).__name__} returned shape {array.shape}, "
-                f"expected {shape}"
+                f"{type(owner).__name__}.{what} returned shape {array.shape} in the stepped "
+                f"rollout, expected {shape}"
             )
             raise ShapeError(message)
         return array
