@@ -37,6 +37,7 @@ from rs3kit.search import (
     StochasticSearch,
     polyak_average,
     run_search,
+    search_loop,
     search_step,
 )
 from rs3kit.shape import Exponential, Identity, ShapeFunction, Sigmoid
@@ -80,5 +81,6 @@ __all__ = [
     "__version__",
     "polyak_average",
     "run_search",
+    "search_loop",
     "search_step",
 ]

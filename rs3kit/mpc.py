@@ -15,20 +15,20 @@ from rs3kit._validation import (
     check_model_dimensions,
     check_positive_int,
 )
-from rs3kit.compile import Rollout, compile_rollout
+from rs3kit.compile import KernelIteration, Rollout, compile_rollout, kernel_iteration
 from rs3kit.costs.base import Cost
 from rs3kit.dynamics.base import Dynamics
 from rs3kit.exceptions import ShapeError
 from rs3kit.policies.base import Policy
 from rs3kit.risk.base import RiskMeasure
 from rs3kit.sampling.base import SamplingDistribution, TimeIndexedDistribution
-from rs3kit.scenarios import Scenarios, ScenarioSource
+from rs3kit.scenarios import GaussianNoiseScenarios, ScenarioSource
 from rs3kit.search import (
     ConstantSchedule,
     SearchConfig,
     SearchIteration,
     StepSchedule,
-    run_search,
+    search_loop,
 )
 from rs3kit.shape.base import ShapeFunction
 
@@ -72,6 +72,16 @@ class RS3Config:
         independent noise per candidate (``(N, M, T, nu)``).
     include_mean : bool, default True
         Make the current plan the first candidate of every iteration.
+    kernel_sampling : bool, default True
+        Draw the candidates and the control noise inside the compiled kernel
+        and reduce the risks there, one call per iteration, when the
+        components allow it (a fused C rollout, a
+        :class:`~rs3kit.sampling.TruncatedGaussian` or diagonal Gaussian,
+        :class:`~rs3kit.scenarios.GaussianNoiseScenarios`; see
+        :class:`~rs3kit.compile.KernelIteration`). Its random
+        streams (Philox, keyed from the seed) differ from numpy's but have the
+        same distribution; ``False`` draws with numpy's generator, as
+        rs3kit 0.1 did.
     seed : int, default 0
         Seed of the controller's random generator.
 
@@ -90,6 +100,7 @@ class RS3Config:
     polyak_from: float | None = 0.5
     common_random_numbers: bool = True
     include_mean: bool = True
+    kernel_sampling: bool = True
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -140,7 +151,7 @@ class RS3Controller:
     """Risk-sensitive stochastic search as model predictive control.
 
     At each solve the controller runs the search loop
-    (:func:`~rs3kit.search.run_search`): it draws ``N`` candidate policy
+    (:func:`~rs3kit.search.search_loop`): it draws ``N`` candidate policy
     parameters from its sampling distribution, scores each by the risk of
     its ``M`` scenario costs (from the rollout), updates the distribution
     with the RS3 step and repeats ``K`` times; it applies the
@@ -281,6 +292,23 @@ class RS3Controller:
         self.scenarios = scenarios
         self.rollout = rollout
         self.callback = callback
+        self._kernel: KernelIteration | None = None
+        if self.config.kernel_sampling and isinstance(scenarios, GaussianNoiseScenarios):
+            self._kernel = kernel_iteration(
+                rollout,
+                distribution,
+                risk,
+                scenarios.std,
+                per_candidate=not self.config.common_random_numbers,
+                shape=shape,
+            )
+        search = self.config.search
+        first = self.config.first_iterations
+        # The search settings of later solves and of the first one (index True).
+        self._search_configs = {
+            False: search,
+            True: search if first is None else replace(search, n_iterations=first),
+        }
         self._initial_distribution = distribution
         self.reset()
 
@@ -351,13 +379,39 @@ class RS3Controller:
 
     def _solve(self, x: FloatArray) -> tuple[int, float]:
         """Run the search from state ``x``; store the plan; return iterations and risk."""
-        config = self.config
-        search = config.search
-        if self._solves == 0 and config.first_iterations is not None:
-            search = replace(search, n_iterations=config.first_iterations)
-        drawn: list[Scenarios] = []
+        search = self._search_configs[self._solves == 0]
+        # The last iteration's scenarios (x0, params, weights, noise), to score the plan.
+        drawn: list[tuple[FloatArray, FloatArray, FloatArray | None, FloatArray]] = []
+        if self._kernel is not None:
+            draw = self._kernel_draw(x, drawn)
+        else:
+            draw = self._numpy_draw(x, drawn)
+        result = search_loop(self.distribution_, draw, self.shape, search, callback=self.callback)
+        if self._kernel is not None:
+            self._kernel.cache_moments(result.averaged)
+        self.distribution_ = result.averaged
+        self.plan_ = result.averaged.mean.copy()
+        self._solves += 1
+        x0, params, weights, noise = drawn[0]
+        if noise.ndim == 4:
+            noise = noise[0]
+        if self._kernel is not None:
+            risk = float(self._kernel.score(self.plan_[None], x0, params, weights, noise)[0])
+        else:
+            plan_costs = self.rollout(x0, params, self.policy.blocks(self.plan_[None]), noise)
+            risk = float(self.risk(plan_costs, weights)[0])
+        return search.n_iterations, risk
 
-        def evaluate(eta: FloatArray) -> tuple[FloatArray, FloatArray | None]:
+    def _numpy_draw(
+        self, x: FloatArray, drawn: list
+    ) -> Callable[[SamplingDistribution], tuple[FloatArray, FloatArray, FloatArray | None]]:
+        """Draw with numpy: the distribution's sampler, the source's scenarios, the rollout."""
+        config = self.config
+
+        def draw(current: SamplingDistribution) -> tuple[FloatArray, FloatArray, FloatArray | None]:
+            eta = current.sample(config.n_samples, rng=self._rng)
+            if config.include_mean:
+                eta[0] = current.mean
             scenarios = self.scenarios.sample(
                 x,
                 config.n_scenarios,
@@ -365,31 +419,37 @@ class RS3Controller:
                 rng=self._rng,
                 n_candidates=None if config.common_random_numbers else config.n_samples,
             )
-            drawn[:] = [scenarios]
+            drawn[:] = [(scenarios.x0, scenarios.params, scenarios.weights, scenarios.noise)]
             costs = self.rollout(
                 scenarios.x0, scenarios.params, self.policy.blocks(eta), scenarios.noise
             )
-            return costs, scenarios.weights
+            return eta, self.risk(costs, scenarios.weights), None
 
-        result = run_search(
-            self.distribution_,
-            evaluate,
-            self.risk,
-            self.shape,
-            search,
-            rng=self._rng,
-            callback=self.callback,
-        )
-        self.distribution_ = result.averaged
-        self.plan_ = result.averaged.mean.copy()
-        self._solves += 1
-        scenarios = drawn[0]
-        noise = scenarios.noise if scenarios.noise.ndim == 3 else scenarios.noise[0]
-        plan_costs = self.rollout(
-            scenarios.x0, scenarios.params, self.policy.blocks(self.plan_[None]), noise
-        )
-        risk = float(self.risk(plan_costs, scenarios.weights)[0])
-        return search.n_iterations, risk
+        return draw
+
+    def _kernel_draw(
+        self, x: FloatArray, drawn: list
+    ) -> Callable[[SamplingDistribution], tuple[FloatArray, FloatArray, FloatArray | None]]:
+        """Draw in the kernel: only the initial conditions come from numpy."""
+        config = self.config
+        kernel: KernelIteration = self._kernel  # type: ignore[assignment]
+        source: GaussianNoiseScenarios = self.scenarios  # type: ignore[assignment]
+
+        def draw(current: SamplingDistribution) -> tuple[FloatArray, FloatArray, FloatArray | None]:
+            x0, params, weights = source.sample_initial(x, config.n_scenarios, rng=self._rng)
+            result = kernel(
+                current,
+                config.n_samples,
+                x0,
+                params,
+                weights,
+                include_mean=config.include_mean,
+                rng=self._rng,
+            )
+            drawn[:] = [(x0, params, weights, result.noise)]
+            return result.eta, result.risks, result.weights
+
+        return draw
 
 
 class PolicyController:

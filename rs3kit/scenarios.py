@@ -11,7 +11,13 @@ from numpy.typing import ArrayLike, NDArray
 from rs3kit._validation import as_array, check_finite, check_positive_int, check_std
 from rs3kit.estimation.base import Estimator
 
-__all__ = ["BeliefScenarios", "ControlNoise", "ScenarioSource", "Scenarios"]
+__all__ = [
+    "BeliefScenarios",
+    "ControlNoise",
+    "GaussianNoiseScenarios",
+    "ScenarioSource",
+    "Scenarios",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -89,7 +95,79 @@ def _noise(
     return rng.standard_normal((*lead, horizon, std.shape[0])) * std
 
 
-class ControlNoise(ScenarioSource):
+class GaussianNoiseScenarios(ScenarioSource):
+    """Scenarios with additive Gaussian control noise ``N(0, std^2)``.
+
+    Subclasses set ``std`` (``(nu,)``) and implement :meth:`sample_initial`,
+    the initial states, parameters and weights; :meth:`sample` adds the
+    noise. The split lets the compiled kernel draw the noise itself
+    (:class:`~rs3kit.compile.KernelIteration`).
+    """
+
+    std: FloatArray
+
+    @abstractmethod
+    def sample_initial(
+        self, state: FloatArray, n_scenarios: int, *, rng: np.random.Generator
+    ) -> tuple[FloatArray, FloatArray, FloatArray | None]:
+        """Draw the scenarios' initial states, parameters and weights.
+
+        Parameters
+        ----------
+        state : ndarray of shape (nx,)
+            The current state (estimate).
+        n_scenarios : int
+            ``M``, at least 1.
+        rng : numpy.random.Generator
+            The source of randomness.
+
+        Returns
+        -------
+        x0 : ndarray of shape (M, nx)
+            Initial states.
+        params : ndarray of shape (M, n_params)
+            Model parameters.
+        weights : ndarray of shape (M,) or None
+            Scenario probabilities (``None``: ``1 / M`` each).
+        """
+
+    def sample(
+        self,
+        state: FloatArray,
+        n_scenarios: int,
+        horizon: int,
+        *,
+        rng: np.random.Generator,
+        n_candidates: int | None = None,
+    ) -> Scenarios:
+        """Draw the initial conditions, then the noise (see :class:`ScenarioSource`).
+
+        Parameters
+        ----------
+        state : ndarray of shape (nx,)
+            The current state (estimate).
+        n_scenarios : int
+            ``M``.
+        horizon : int
+            ``T``.
+        rng : numpy.random.Generator
+            The source of randomness.
+        n_candidates : int, optional
+            ``N`` for independent noise per candidate.
+
+        Returns
+        -------
+        Scenarios
+            :meth:`sample_initial`'s states, parameters and weights, and
+            Gaussian noise.
+        """
+        m = check_positive_int(n_scenarios, "n_scenarios")
+        x0, params, weights = self.sample_initial(state, m, rng=rng)
+        noise = _noise(self.std, m, horizon, rng, n_candidates)
+        return Scenarios(x0=x0, params=params, noise=noise, weights=weights)
+
+
+class ControlNoise(GaussianNoiseScenarios):
     """The state is known; the applied control gets Gaussian noise ``N(0, std^2)``.
 
     Parameters
@@ -111,17 +189,13 @@ class ControlNoise(ScenarioSource):
         self.std = check_std(std, None, "std")
         self.params = as_array(params, "params", ndim=1, shape=(None,), min_size=0).copy()
         check_finite(self.params, "params")
+        self.params.setflags(write=False)
+        self._params_rows: dict[int, FloatArray] = {}
 
-    def sample(
-        self,
-        state: FloatArray,
-        n_scenarios: int,
-        horizon: int,
-        *,
-        rng: np.random.Generator,
-        n_candidates: int | None = None,
-    ) -> Scenarios:
-        """Draw noise scenarios from the known state (see :class:`ScenarioSource`).
+    def sample_initial(
+        self, state: FloatArray, n_scenarios: int, *, rng: np.random.Generator
+    ) -> tuple[FloatArray, FloatArray, None]:
+        """The known state and the given parameters in every scenario.
 
         Parameters
         ----------
@@ -129,29 +203,27 @@ class ControlNoise(ScenarioSource):
             The current state.
         n_scenarios : int
             ``M``.
-        horizon : int
-            ``T``.
         rng : numpy.random.Generator
-            The source of randomness.
-        n_candidates : int, optional
-            ``N`` for independent noise per candidate.
+            Unused (nothing here is random).
 
         Returns
         -------
-        Scenarios
-            ``x0`` the state repeated, ``params`` the given ones, Gaussian noise.
+        x0 : ndarray of shape (M, nx)
+            ``state`` repeated.
+        params : ndarray of shape (M, n_params)
+            ``params`` repeated.
+        weights : None
+            Uniform.
         """
         m = check_positive_int(n_scenarios, "n_scenarios")
         state = as_array(state, "state", ndim=1, shape=(None,))
-        noise = _noise(self.std, m, horizon, rng, n_candidates)
-        return Scenarios(
-            x0=np.broadcast_to(state, (m, state.shape[0])),
-            params=np.broadcast_to(self.params, (m, self.params.shape[0])),
-            noise=noise,
-        )
+        rows = self._params_rows.get(m)
+        if rows is None:  # the same M on every call of a controller: made once
+            rows = self._params_rows[m] = np.broadcast_to(self.params, (m, self.params.shape[0]))
+        return np.repeat(state[None, :], m, axis=0), rows, None
 
 
-class BeliefScenarios(ScenarioSource):
+class BeliefScenarios(GaussianNoiseScenarios):
     """Scenarios from an estimator's current belief: the paper's adaptive loop.
 
     Every call draws ``M`` initial states and parameter vectors from
@@ -186,16 +258,10 @@ class BeliefScenarios(ScenarioSource):
         self.estimator = estimator
         self.std = check_std(std, None, "std")
 
-    def sample(
-        self,
-        state: FloatArray,
-        n_scenarios: int,
-        horizon: int,
-        *,
-        rng: np.random.Generator,
-        n_candidates: int | None = None,
-    ) -> Scenarios:
-        """Draw scenarios from the belief (see :class:`ScenarioSource`).
+    def sample_initial(
+        self, state: FloatArray, n_scenarios: int, *, rng: np.random.Generator
+    ) -> tuple[FloatArray, FloatArray, None]:
+        """Initial states and parameters drawn from the belief.
 
         Parameters
         ----------
@@ -203,20 +269,18 @@ class BeliefScenarios(ScenarioSource):
             The current state estimate (unused: the belief says more).
         n_scenarios : int
             ``M``.
-        horizon : int
-            ``T``.
         rng : numpy.random.Generator
             The source of randomness.
-        n_candidates : int, optional
-            ``N`` for independent noise per candidate.
 
         Returns
         -------
-        Scenarios
-            Initial states and parameters from the belief, Gaussian noise.
+        x0 : ndarray of shape (M, nx)
+            Initial states.
+        params : ndarray of shape (M, n_params)
+            Parameters.
+        weights : None
+            Uniform (particles are drawn by their weights).
         """
         m = check_positive_int(n_scenarios, "n_scenarios")
         x0, params = self.estimator.belief.sample(m, rng=rng)
-        return Scenarios(
-            x0=x0, params=params, noise=_noise(self.std, m, horizon, rng, n_candidates)
-        )
+        return x0, params, None

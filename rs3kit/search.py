@@ -4,10 +4,11 @@ One iteration of RS3 (the paper's eqs. ``update_law1``--``update_law2`` and
 Algorithm 2): sample ``N`` candidates from the sampling distribution, score
 each by the risk of its ``M`` scenario costs, weight the candidates with the
 shape function, and step the natural parameters along the search gradient.
-:func:`search_step` is that update as a pure function; :func:`run_search`
+:func:`search_step` is that update as a pure function; :func:`search_loop`
 is the loop of ``K`` iterations with a step-size schedule and Polyak
-averaging, written once: :class:`StochasticSearch` runs it on a black-box
-objective and :class:`~rs3kit.RS3Controller` at every solve of the MPC.
+averaging, written once: :func:`run_search` and :class:`StochasticSearch`
+run it on a black-box objective and :class:`~rs3kit.RS3Controller` at every
+solve of the MPC.
 
 Where the code departs from the paper's literal equations, and why:
 
@@ -52,6 +53,7 @@ __all__ = [
     "StochasticSearch",
     "polyak_average",
     "run_search",
+    "search_loop",
     "search_step",
 ]
 
@@ -385,14 +387,13 @@ def run_search(
     rng: np.random.Generator,
     callback: Callable[[SearchIteration], None] | None = None,
 ) -> SearchResult:
-    """The RS3 iteration loop: the one implementation behind the search and the MPC.
+    """The RS3 iteration loop on a black-box objective.
 
     Each of ``K = config.n_iterations`` iterations draws ``N`` candidates
     (the first one the current mean if ``config.include_mean``), gets their
     scenario costs from ``evaluate``, reduces each row with the risk
-    measure, takes :func:`search_step` with ``config.step_size(k)`` and
-    folds the new natural parameters into the Polyak average from
-    ``int(config.polyak_from * K)`` on.
+    measure and hands the risks to :func:`search_loop`, which steps the
+    distribution and keeps the Polyak average.
 
     Parameters
     ----------
@@ -426,31 +427,106 @@ def run_search(
     ShapeError
         If ``evaluate`` returns costs that are not ``(N, M)``.
     """
-    _check_component("distribution", distribution, SamplingDistribution)
     _check_component("risk", risk, RiskMeasure)
-    _check_component("shape", shape, ShapeFunction)
     _check_component("config", config, SearchConfig)
-    n_samples, n_iterations = config.n_samples, config.n_iterations
-    start = None if config.polyak_from is None else int(config.polyak_from * n_iterations)
-    history = np.empty((n_iterations, n_samples))
-    best_risk, best_parameters = np.inf, distribution.mean.copy()
-    average, count = None, 0
-    for k in range(n_iterations):
-        eta = distribution.sample(n_samples, rng=rng)
+    n_samples = config.n_samples
+
+    def draw(current: SamplingDistribution) -> tuple[FloatArray, FloatArray, None]:
+        eta = current.sample(n_samples, rng=rng)
         if config.include_mean:
-            eta[0] = distribution.mean
+            eta[0] = current.mean
         raw_costs, weights = evaluate(eta)
         costs = as_array(raw_costs, "evaluate(eta) costs", ndim=2, shape=(None, None))
         if costs.shape[0] != n_samples:
             message = f"evaluate(eta) must return costs (N={n_samples}, M), got {costs.shape}"
             raise ShapeError(message)
-        values = risk(costs, weights)
+        return eta, risk(costs, weights), None
+
+    return search_loop(distribution, draw, shape, config, callback=callback)
+
+
+def search_loop(
+    distribution: SamplingDistribution,
+    draw: Callable[[SamplingDistribution], tuple[FloatArray, FloatArray, FloatArray | None]],
+    shape: ShapeFunction,
+    config: SearchConfig,
+    *,
+    callback: Callable[[SearchIteration], None] | None = None,
+) -> SearchResult:
+    """The RS3 iteration loop: the one implementation behind the search and the MPC.
+
+    Each of ``K = config.n_iterations`` iterations asks ``draw`` for
+    candidates and their risks, weights them with the shape function (unless
+    the draw did), takes the step of :func:`search_step` with
+    ``config.step_size(k)`` and folds the new natural parameters into the
+    Polyak average from ``int(config.polyak_from * K)`` on.
+    :func:`run_search` draws with the distribution's own sampler and a
+    black-box objective; the MPC may draw, roll out and score inside one
+    compiled kernel call (:class:`~rs3kit.compile.KernelIteration`).
+
+    Parameters
+    ----------
+    distribution : SamplingDistribution
+        The initial distribution over parameter vectors ``(D,)``.
+    draw : callable
+        ``draw(current)`` returns ``(eta, risk, weights)``: ``N =
+        config.n_samples`` candidates ``(N, D)`` drawn from the current
+        distribution (the first one its mean if ``config.include_mean``),
+        their risks ``(N,)`` (``+inf`` for a diverged candidate) and either
+        ``None`` or the weights ``shape(risk)`` computed by the draw itself
+        (the compiled kernel does for an exponential shape). The arrays may
+        be overwritten by the next call.
+    shape : ShapeFunction
+        Turns risks into candidate weights.
+    config : SearchConfig
+        Iterations, samples, step schedule, averaging.
+    callback : callable, optional
+        Called with a :class:`SearchIteration` after every iteration.
+
+    Returns
+    -------
+    SearchResult
+        The final and averaged distributions, the best candidate and the
+        risk history.
+
+    Raises
+    ------
+    ShapeError
+        If ``draw`` returns arrays of the wrong shape.
+    """
+    _check_component("distribution", distribution, SamplingDistribution)
+    _check_component("shape", shape, ShapeFunction)
+    _check_component("config", config, SearchConfig)
+    n_samples, n_iterations = config.n_samples, config.n_iterations
+    start = None if config.polyak_from is None else int(config.polyak_from * n_iterations)
+    history = np.empty((n_iterations, n_samples))
+    initial = distribution
+    best_risk, best_parameters = np.inf, None
+    average, count = None, 0
+    for k in range(n_iterations):
+        eta, values, weights = draw(distribution)
+        if eta.shape != (n_samples, distribution.dim) or values.shape != (n_samples,):
+            message = (
+                f"draw must return candidates {(n_samples, distribution.dim)} and risks "
+                f"{(n_samples,)}, got {eta.shape} and {values.shape}"
+            )
+            raise ShapeError(message)
+        if not np.isfinite(eta).all():
+            message = "draw returned candidates that are not finite"
+            raise ValueError(message)
         history[k] = values
         best = int(np.argmin(values))
         if values[best] < best_risk:
             best_risk, best_parameters = float(values[best]), eta[best].copy()
-        alpha = config.step_size(k)
-        distribution = search_step(distribution, eta, values, shape, alpha)
+        alpha = float(config.step_size(k))
+        if not alpha >= 0.0:  # also NaN
+            message = f"step_size({k}) must be a non-negative number, got {alpha}"
+            raise ValueError(message)
+        # search_step on checked input: finite candidates of the right shape,
+        # weights from the shape function (non-negative, summing to 1).
+        if weights is None:
+            weights = shape(values)
+        distribution = distribution._update(eta, weights, alpha)
         if start is not None and k >= start:
             average = polyak_average(average, distribution.natural_parameters, count)
             count += 1
@@ -465,11 +541,13 @@ def run_search(
                     distribution=distribution,
                 )
             )
-    averaged = distribution if average is None else distribution.with_natural_parameters(average)
+    # The average of finite iterates: the checked call is not needed.
+    averaged = distribution if average is None else distribution._with_natural_parameters(average)
     return SearchResult(
         distribution=distribution,
         averaged=averaged,
-        best_parameters=best_parameters,
+        # Every candidate diverged: the initial mean stands for the best.
+        best_parameters=initial.mean.copy() if best_parameters is None else best_parameters,
         best_risk=best_risk,
         risk_history=history,
     )

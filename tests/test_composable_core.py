@@ -128,7 +128,7 @@ def test_a_diverging_numpy_rollout_costs_inf() -> None:
     assert np.isfinite(costs[:, 1]).all()
 
 
-def _controller(model, policy, distribution, cost=COST, **keywords):
+def _controller(model, policy, distribution, cost=COST, kernel_sampling=True, **keywords):
     return RS3Controller(
         model,
         cost,
@@ -137,7 +137,13 @@ def _controller(model, policy, distribution, cost=COST, **keywords):
         Exponential(1.0),
         CVaR(0.9),
         ControlNoise(std=[1.0], params=model.nominal_parameters),
-        RS3Config(n_samples=64, n_scenarios=8, n_iterations=3, first_iterations=12),
+        RS3Config(
+            n_samples=64,
+            n_scenarios=8,
+            n_iterations=3,
+            first_iterations=12,
+            kernel_sampling=kernel_sampling,
+        ),
         **keywords,
     )
 
@@ -167,7 +173,10 @@ def test_a_numpy_model_and_its_casadi_twin_control_the_same_closed_loop() -> Non
     episodes = {}
     for name, model in (("numpy", NumpyPendulum()), ("casadi", Pendulum())):
         seen = []
-        controller = _controller(model, *_open_loop(), callback=seen.append)
+        # numpy's sampling on both: the fused kernel would draw its own streams.
+        controller = _controller(
+            model, *_open_loop(), kernel_sampling=False, callback=seen.append
+        )
         episodes[name] = _episode(controller)
         risks[name] = np.array([report.best_risk for report in seen])
     np.testing.assert_allclose(risks["numpy"], risks["casadi"], rtol=1e-9)
@@ -200,7 +209,8 @@ def test_a_numeric_policy_rolls_out_as_the_equivalent_symbolic_one() -> None:
 
 def test_a_numeric_cost_serves_the_controller() -> None:
     episodes = [
-        _episode(_controller(Pendulum(), *_open_loop(), cost=cost))
+        # numpy's sampling on both: the fused kernel would draw its own streams.
+        _episode(_controller(Pendulum(), *_open_loop(), cost=cost, kernel_sampling=False))
         for cost in (COST, NumpyQuadratic())
     ]
     np.testing.assert_allclose(episodes[0].states, episodes[1].states, atol=1e-6)
@@ -211,7 +221,9 @@ def test_the_search_and_the_controller_run_the_same_iterations() -> None:
     policy, distribution = _open_loop()
     scenarios = ControlNoise(std=[1.0], params=model.nominal_parameters)
     seen = []
-    controller = _controller(model, policy, distribution, callback=seen.append)
+    controller = _controller(
+        model, policy, distribution, kernel_sampling=False, callback=seen.append
+    )
     state = np.array([np.pi, 0.0])
     controller.reset(11)
     controller.act(state)

@@ -9,11 +9,14 @@ the model per step (a numpy model, a neural policy). :func:`compile_step`
 compiles a symbolic model's one-step map for batches. The generated C works
 on blocks of 8 samples so that every operation is a vector instruction; a
 numpy translation of the same graph serves where no C compiler is
-available. :func:`step_function` gives the CasADi function of a model's
-step, for Jacobians.
+available. :class:`KernelIteration` runs a whole search iteration of the
+controller in one call of the fused kernel: Philox-random candidates and
+noise, the rollouts and the built-in risks. :func:`step_function` gives the
+CasADi function of a model's step, for Jacobians.
 """
 
 from rs3kit.compile.graph import step_function
+from rs3kit.compile.iteration import IterationDraw, KernelIteration, kernel_iteration, normal_box
 from rs3kit.compile.protocol import RecordingRollout, Rollout, RolloutResult
 from rs3kit.compile.rollout import CompiledRollout, CompiledStep, compile_rollout, compile_step
 from rs3kit.compile.stepped import SteppedRollout
@@ -21,11 +24,15 @@ from rs3kit.compile.stepped import SteppedRollout
 __all__ = [
     "CompiledRollout",
     "CompiledStep",
+    "IterationDraw",
+    "KernelIteration",
     "RecordingRollout",
     "Rollout",
     "RolloutResult",
     "SteppedRollout",
     "compile_rollout",
     "compile_step",
+    "kernel_iteration",
+    "normal_box",
     "step_function",
 ]

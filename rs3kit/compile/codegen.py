@@ -14,12 +14,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from importlib import resources
 
 import casadi as ca
 
 from rs3kit.compile.graph import OPS, VECTOR_MATH, Program
 
-__all__ = ["LANES", "rollout_source", "step_source"]
+__all__ = ["LANES", "RUNTIME", "rollout_source", "step_source"]
 
 LANES = 8  # one 512-bit register of doubles
 
@@ -28,6 +29,10 @@ _HEADER = """\
 #include <math.h>
 #include <stddef.h>
 """
+
+# The model-independent C every rollout kernel includes: counter-based random
+# numbers, the normal quantile, the candidate and noise fills, the risks.
+RUNTIME = resources.files("rs3kit.compile").joinpath("runtime.h").read_text()
 
 
 def _literal(value: float) -> str:
@@ -50,7 +55,7 @@ def _literal(value: float) -> str:
     return f"({value.hex()})"
 
 
-def _vector_math(programs: Sequence[Program], enabled: bool) -> str:
+def _vector_math(programs: Sequence[Program], enabled: bool, *, runtime: bool = False) -> str:
     """Declarations of the math functions the kernel calls.
 
     ``sin`` and ``cos`` are compiled with ``-fno-builtin-sin -fno-builtin-cos``
@@ -64,6 +69,9 @@ def _vector_math(programs: Sequence[Program], enabled: bool) -> str:
         The programs of the kernel.
     enabled : bool
         Whether vector math is wanted and available.
+    runtime : bool, default False
+        Whether the kernel includes the runtime (whose normal quantile calls
+        ``log``).
 
     Returns
     -------
@@ -71,6 +79,8 @@ def _vector_math(programs: Sequence[Program], enabled: bool) -> str:
         The declarations.
     """
     used = set().union(*(program.uses() for program in programs)) & set(VECTOR_MATH)
+    if runtime:
+        used.add("log")
     lines = []
     for name in sorted(used):
         if enabled:
@@ -191,7 +201,8 @@ def rollout_source(stage: Program, terminal: Program, *, vector_math: bool) -> s
     # A trajectory that left the floats diverged, whatever its (capped) cost.
     final += [f"if (!isfinite(X[{i}][l])) C[l] = INFINITY;" for i in range(nx)]
     n_hoisted = max(sum(hoisted), 1)
-    return f"""{_HEADER}{_vector_math([stage, terminal], vector_math)}
+    return f"""{_HEADER}{_vector_math([stage, terminal], vector_math, runtime=True)}
+{RUNTIME}
 #define L {LANES}
 
 int rs3_rollout(long N, long M, long T, int threads,
@@ -241,6 +252,47 @@ int rs3_rollout(long N, long M, long T, int threads,
         for (int l = 0; l < valid; ++l) cost[sidx[l]] = isfinite(C[l]) ? C[l] : INFINITY;
     }}
     return 0;
+}}
+
+/* Roll out given candidates on given noise and reduce their risks (kind 0:
+ * none): rs3_iteration without the draws, for scoring a plan. Returns the
+ * number of risks that overflowed to +inf from finite costs. */
+int rs3_evaluate(long N, long M, long T, int threads, const double *x0, const double *params,
+                 const double *eta, const double *noise, int per_candidate, double *cost,
+                 int risk, long rank, double level, double *value)
+{{
+    rs3_rollout(N, M, T, threads, x0, params, eta, noise, per_candidate ? M : 0, 1,
+                cost, NULL, NULL);
+    if (risk == RS3_RISK_NONE) return 0;
+    return (int)rs3_risk(N, M, risk, rank, level, cost, value, threads);
+}}
+
+/* One search iteration in one call: draw the N candidates (truncated normals,
+ * stream 0; row 0 replaced by first when given), draw the control noise
+ * (stream 1; shared (M, T, nu) or per candidate (N, M, T, nu)), roll out,
+ * reduce each candidate's M costs to its risk (kind 0: none) and, for
+ * kappa > 0, weight the candidates by the exponential shape (*weighted: the
+ * number of finite risks, 0 when the weights were not written). Returns the
+ * number of risks that overflowed to +inf from finite costs. */
+int rs3_iteration(long N, long M, long T, int threads, uint32_t k0, uint32_t k1,
+                  const double *x0, const double *params,
+                  const double *loc, const double *scale, const double *lower,
+                  const double *upper, const double *first, double *eta,
+                  const double *noise_std, int per_candidate, double *noise,
+                  double *cost, int risk, long rank, double level, double *value,
+                  double kappa, double *weight, long *weighted)
+{{
+    const long D = T * {block};
+    rs3_truncnorm_fill(N, D, k0, k1, 0u, loc, scale, lower, upper, eta, threads);
+    if (first) memcpy(eta, first, (size_t)D * sizeof(double));
+    const long noise_count = (per_candidate ? N : 1) * M * T * {nu};
+    rs3_normal_fill(noise_count, {nu}, k0, k1, 1u, noise_std, noise, threads);
+    const int overflowed = rs3_evaluate(N, M, T, threads, x0, params, eta, noise, per_candidate,
+                                        cost, risk, rank, level, value);
+    *weighted = 0;
+    if (risk != RS3_RISK_NONE && kappa > 0.0 && overflowed == 0)
+        *weighted = rs3_exponential_weights(N, kappa, value, weight);
+    return overflowed;
 }}
 """
 

@@ -67,6 +67,8 @@ def _threads(work: int, requested: int | None) -> int:
     """
     if requested is not None:
         return requested
+    if work < 2 * _PARALLEL_MIN_WORK:
+        return 1  # whatever the cap: the common case of a control step, decided fast
     cap = os.environ.get("RS3KIT_NUM_THREADS")
     if cap is not None and cap.isdigit() and int(cap) > 0:
         limit = int(cap)
@@ -333,6 +335,8 @@ class CompiledRollout(BatchedRollout):
         self.num_threads = num_threads
         self._stage = stage
         self._terminal = terminal
+        self.instructions = len(stage.nodes)
+        self._library = library
         self._kernel = None
         if library is not None:
             kernel = library.rs3_rollout
@@ -402,7 +406,7 @@ class CompiledRollout(BatchedRollout):
             n,
             m,
             horizon,
-            _threads(n * m * horizon * len(self._stage.nodes), self.num_threads),
+            _threads(n * m * horizon * self.instructions, self.num_threads),
             _pointer(x0_c),
             _pointer(params_c),
             _pointer(controls_c),

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 
 import numpy as np
@@ -98,7 +99,7 @@ class Policy(ABC):
     @property
     def dim(self) -> int:
         """Length ``D`` of the flattened parameters."""
-        return int(np.prod(self.parameter_shape))
+        return math.prod(self.parameter_shape)
 
     @property
     def block_size(self) -> int:

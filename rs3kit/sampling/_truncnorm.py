@@ -17,6 +17,7 @@ __all__ = ["truncnorm_moments", "truncnorm_sample"]
 FloatArray = NDArray[np.float64]
 
 _SQRT_HALF_PI = np.sqrt(0.5 * np.pi)
+_SQRT_HALF = np.sqrt(0.5)
 
 # Gauss-Legendre rule for narrow intervals, where the closed-form variance
 # cancels: 16 nodes integrate exp(-x**2 / 2) over an interval on which it
@@ -77,27 +78,39 @@ def truncnorm_moments(a: FloatArray, b: FloatArray) -> tuple[FloatArray, FloatAr
     mean, variance : ndarray of shape (D,)
         The moments. Relative accuracy is better than about ``1e-9`` while
         the interval's nearer end lies within 30 of the origin.
+
+    Notes
+    -----
+    Written in few array operations: the controller calls it for every
+    update of a :class:`~rs3kit.sampling.TruncatedGaussian` with ``D`` of
+    ten or so, where each numpy call costs more than its arithmetic.
     """
-    low, high, sign = _orient(a, b)
-    log_low, log_high, _ = _log_mass(low, high)
+    # Mirror into the lower half: where a + b > 0 the interval becomes
+    # [-b, -a] (the minima below pick exactly that, without NaN for the full
+    # line); then an infinite high end implies an infinite low end.
+    mirror = a > -b
+    low, high = np.minimum(a, -b), np.minimum(b, -a)
+    log_low, log_high = log_ndtr(low), log_ndtr(high)
     # phi(high) / (Phi(high) - Phi(low)) through the scaled erfc, whose relative
     # accuracy holds deep in the lower tail (Phi(x) / phi(x) = sqrt(pi / 2)
     # erfcx(-x / sqrt(2))); then phi(low) / mass from the ratio of densities.
-    mills = _SQRT_HALF_PI * erfcx(-high / np.sqrt(2.0))
+    mills = _SQRT_HALF_PI * erfcx(high * -_SQRT_HALF)
     ratio_high = 1.0 / (mills * -np.expm1(log_low - log_high))
     finite_low = np.isfinite(low)
-    low_or_zero = np.where(finite_low, low, 0.0)
     high_or_zero = np.where(np.isfinite(high), high, 0.0)
-    density_ratio = np.exp(-0.5 * (low_or_zero - high_or_zero) * (low_or_zero + high_or_zero))
+    # An infinite low end has no density: its ratio is 0 (and its exponent 0).
+    low_or_high = np.where(finite_low, low, high_or_zero)
+    density_ratio = np.exp(-0.5 * (low_or_high - high_or_zero) * (low_or_high + high_or_zero))
     ratio_low = np.where(finite_low, ratio_high * density_ratio, 0.0)
     mean = ratio_low - ratio_high
-    variance = 1.0 + low_or_zero * ratio_low - high_or_zero * ratio_high - mean**2
-    with np.errstate(invalid="ignore"):
-        centre, width = (low + high) / 2, high - low
-        narrow = np.isfinite(width) & (width * np.maximum(1.0, np.abs(centre)) < 1.0)
-    if narrow.any():
-        mean[narrow], variance[narrow] = _quadrature_moments(centre[narrow], width[narrow])
-    return sign * mean, variance
+    variance = 1.0 + low_or_high * ratio_low - high_or_zero * ratio_high - mean * mean
+    width = high_or_zero - low_or_high
+    narrow = finite_low & (width * np.maximum(1.0, np.abs(low_or_high + high_or_zero) * 0.5) < 1.0)
+    if np.count_nonzero(narrow):
+        centre, width = (low[narrow] + high[narrow]) / 2, width[narrow]
+        mean[narrow], variance[narrow] = _quadrature_moments(centre, width)
+    np.negative(mean, out=mean, where=mirror)
+    return mean, variance
 
 
 def _quadrature_moments(centre: FloatArray, width: FloatArray) -> tuple[FloatArray, FloatArray]:

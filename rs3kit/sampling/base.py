@@ -203,6 +203,17 @@ class SamplingDistribution(ABC):
         """Summarise the distribution."""
         return f"{type(self).__name__}(dim={self.dim})"
 
+    def __copy__(self) -> Self:
+        """A shallow copy (the families' ``_with_*`` methods start from one).
+
+        The attributes are read-only arrays, so sharing them is safe; this is
+        several times faster than :func:`copy.copy`'s generic path, and a
+        controller makes one per search iteration.
+        """
+        new = object.__new__(type(self))
+        new.__dict__.update(self.__dict__)
+        return new
+
     # -- validated public interface --------------------------------------
     def sample(self, n: int, *, rng: np.random.Generator) -> FloatArray:
         """Draw ``n`` parameter vectors.

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import functools
 from typing import Self
 
 import numpy as np
@@ -87,10 +88,11 @@ class TruncatedGaussian(TimeIndexedDistribution):
         if not (self._lower < self._upper).all():
             message = "lower must be below upper on every coordinate"
             raise ValueError(message)
+        margin = LOCATION_MARGIN * self._scale
+        self._loc_low, self._loc_high = frozen(self._lower - margin), frozen(self._upper + margin)
         self._check_location(self._loc)
         super().__init__(dim)
         self._initial_loc = self._loc
-        self._set_moments()
 
     def _location_range(self) -> tuple[FloatArray, FloatArray]:
         """The interval the location is kept in.
@@ -100,8 +102,7 @@ class TruncatedGaussian(TimeIndexedDistribution):
         low, high : ndarray of shape (D,)
             ``lower - 30 sigma`` and ``upper + 30 sigma``.
         """
-        margin = LOCATION_MARGIN * self._scale
-        return self._lower - margin, self._upper + margin
+        return self._loc_low, self._loc_high
 
     def _check_location(self, loc: FloatArray) -> None:
         """Raise ``ValueError`` if ``loc`` is more than 30 sigma outside the box.
@@ -119,13 +120,29 @@ class TruncatedGaussian(TimeIndexedDistribution):
             )
             raise ValueError(message)
 
-    def _set_moments(self) -> None:
-        """Compute the truncated mean and variance of the current location."""
+    @functools.cached_property
+    def _moments(self) -> tuple[FloatArray, FloatArray]:
+        """The truncated mean and variance, computed on first use.
+
+        Lazy because a controller makes distributions whose moments it never
+        reads (the last iterate of a solve, before averaging).
+        """
         a = (self._lower - self._loc) / self._scale
         b = (self._upper - self._loc) / self._scale
         mean, variance = truncnorm_moments(a, b)
-        self._truncated_mean = frozen(self._loc + self._scale * mean)
-        self._truncated_variance = frozen(self._variance * variance)
+        return frozen(self._loc + self._scale * mean), frozen(self._variance * variance)
+
+    def _cache_moments(self, mean: FloatArray, variance: FloatArray) -> None:
+        """Take the moments from a faster implementation (the compiled kernel's).
+
+        Parameters
+        ----------
+        mean, variance : ndarray of shape (D,)
+            The truncated mean and variance of this distribution, as
+            :attr:`_moments` would compute them (to about ``1e-12``).
+        """
+        if "_moments" not in self.__dict__:
+            self.__dict__["_moments"] = (frozen(mean), frozen(variance))
 
     def _with_loc(self, loc: FloatArray) -> Self:
         """A copy with another location (clamped to the allowed range).
@@ -141,8 +158,8 @@ class TruncatedGaussian(TimeIndexedDistribution):
             The new distribution.
         """
         new = copy.copy(self)
-        new._loc = frozen(np.clip(loc, *self._location_range()))
-        new._set_moments()
+        new._loc = frozen(np.minimum(np.maximum(loc, self._loc_low), self._loc_high))
+        new.__dict__.pop("_moments", None)
         return new
 
     @property
@@ -173,12 +190,12 @@ class TruncatedGaussian(TimeIndexedDistribution):
     @property
     def mean(self) -> FloatArray:
         """The truncated mean, always inside the box, shape ``(D,)``."""
-        return self._truncated_mean
+        return self._moments[0]
 
     @property
     def truncated_variance(self) -> FloatArray:
         """The variances of the truncated distribution, shape ``(D,)``."""
-        return self._truncated_variance
+        return self._moments[1]
 
     @property
     def natural_parameters(self) -> FloatArray:
@@ -188,12 +205,12 @@ class TruncatedGaussian(TimeIndexedDistribution):
     @property
     def mean_statistics(self) -> FloatArray:
         r"""The mean statistics: the truncated mean :math:`\nabla A(\theta)`, shape ``(D,)``."""
-        return self._truncated_mean
+        return self._moments[0]
 
     @property
     def fisher_information(self) -> FloatArray:
         r"""The Fisher information: the truncated variances :math:`v`, shape ``(D,)``."""
-        return self._truncated_variance
+        return self._moments[1]
 
     def _sample(self, n: int, rng: np.random.Generator) -> FloatArray:
         """Inverse-CDF samples inside the box (see base class)."""
@@ -213,7 +230,7 @@ class TruncatedGaussian(TimeIndexedDistribution):
     def _step(self, gradient: FloatArray, step_size: float) -> Self:
         """The natural-gradient step of the class notes (see base class)."""
         return self._with_loc(
-            self._loc + step_size * self._variance / self._truncated_variance * gradient
+            self._loc + step_size * self._variance / self._moments[1] * gradient
         )
 
     def _shift(self, steps: int, time_steps: int) -> Self:

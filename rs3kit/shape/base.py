@@ -78,34 +78,42 @@ class ShapeFunction(ABC):
             If ``values`` holds NaN or ``-inf``, or every value is ``+inf``.
         """
         array = as_array(values, "values", ndim=1, shape=(None,))
+        finite = np.isfinite(array)
+        if finite.all():  # the common case, in as few array operations as possible
+            return self._normalised(array, array.shape[0])
         check_no_nan(array, "values")
         if np.isneginf(array).any():
             message = "values must not be -inf"
             raise ValueError(message)
-        finite = np.isfinite(array)
         if not finite.any():
             message = (
                 "every risk value is +inf (all candidates diverged): no candidate can be weighted"
             )
             raise ValueError(message)
         weights = np.zeros_like(array)
-        partial = np.asarray(self._weights(array[finite]), dtype=np.float64)
-        if partial.shape != (int(finite.sum()),):
+        weights[finite] = self._normalised(array[finite], int(finite.sum()))
+        return weights
+
+    def _normalised(self, values: NDArray[np.float64], count: int) -> NDArray[np.float64]:
+        """:meth:`_weights` of finite ``values``, checked and normalised to sum to 1."""
+        partial = np.asarray(self._weights(values), dtype=np.float64)
+        if partial.shape != (count,):
             message = (
                 f"{type(self).__name__}._weights returned shape {partial.shape}, "
-                f"expected {(int(finite.sum()),)}"
+                f"expected {(count,)}"
             )
             raise ShapeError(message)
-        largest = partial.max() if partial.size else 0.0
-        if not (np.isfinite(partial).all() and (partial >= 0).all() and largest > 0):
+        # min and max are NaN if any weight is: one test covers NaN, inf and sign.
+        smallest, largest = partial.min(), partial.max()
+        if not (np.isfinite(largest) and np.isfinite(smallest) and smallest >= 0 and largest > 0):
             message = (
                 f"{type(self).__name__}._weights must return finite, non-negative "
                 "weights with a positive sum"
             )
             raise ValueError(message)
         scaled = partial / largest  # in [0, 1]: the sum cannot overflow
-        weights[finite] = scaled / scaled.sum()
-        return weights
+        scaled /= scaled.sum()
+        return scaled
 
     @abstractmethod
     def _weights(self, values: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -86,18 +86,24 @@ def test_simulate_needs_an_estimator_stream() -> None:
 def test_adaptive_pendulum_learns_the_mass_and_beats_the_wrong_prior() -> None:
     """Paper section 5.2: true mass 2 kg, prior N(5, 4), sensor noise N(0, 1).
 
-    Documented margin (docs/experiments.md): with estimation the episode
-    costs at most 0.7 times the cost of planning with the prior mean.
+    Documented margin (docs/experiments.md): over seeds 2000-2002 the mean
+    final mass estimate is within 10 % of 2 kg and the adaptive episodes cost
+    on average at most 0.7 times the episodes planned with the prior mean.
+    (One episode is too noisy to test: over seeds 2000-2019 the ratio runs
+    from 0.29 to 1.09, mean 0.57.)
     """
     setup = BELIEF_SETUPS["pendulum-mass"]
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")  # the filter must not degenerate
-        adaptive = run_belief_episode(setup, estimate=True, seed=2000)
-    fixed = run_belief_episode(setup, estimate=False, seed=2000)
-    assert adaptive.belief_mean is not None
-    mass = adaptive.belief_mean[-1, 2]
-    assert abs(mass - 2.0) < 0.2  # within 10 %
-    assert adaptive.total_cost < 0.7 * fixed.total_cost
+    ratios, masses = [], []
+    for seed in (2000, 2001, 2002):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")  # the filter must not degenerate
+            adaptive = run_belief_episode(setup, estimate=True, seed=seed)
+        fixed = run_belief_episode(setup, estimate=False, seed=seed)
+        assert adaptive.belief_mean is not None
+        masses.append(adaptive.belief_mean[-1, 2])
+        ratios.append(adaptive.total_cost / fixed.total_cost)
+    assert abs(np.mean(masses) - 2.0) < 0.2  # within 10 %
+    assert np.mean(ratios) < 0.7
     assert fixed.belief_mean is not None
     assert fixed.belief_mean.shape[1] == 2  # no parameter in the belief
 

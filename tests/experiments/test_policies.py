@@ -12,7 +12,7 @@ def test_linear_feedback_lowers_the_cvar_on_the_noisy_pendulum() -> None:
     """Pendulum, N(0, 2^2) control noise, the same budget and seeds (10 episodes).
 
     Documented margin (docs/experiments.md): feedback's CVaR(0.9) is at
-    least 5 below open loop's; measured 178.4 against 189.0.
+    least 5 below open loop's; measured 178.6 against 193.8.
     """
     comparison = compare_feedback(pendulum_setup(2.0), episodes=10, seed=1000)
     assert comparison.feedback.cvar < comparison.open_loop.cvar - 5.0

@@ -1,0 +1,538 @@
+"""A whole search iteration in one kernel call: candidates, noise, rollouts, risks.
+
+The RS3 controller spends most of an iteration outside the rollout when the
+rollout is fast: drawing ``N`` truncated-Gaussian candidates, the control
+noise and reducing ``N x M`` costs to ``N`` risks take longer in numpy than
+the pendulum's ``256 x 8 x 10`` rollouts in C. :class:`KernelIteration`
+does all of it inside the fused kernel (``rs3_iteration`` of the generated
+source, with the model-independent parts in ``runtime.h``):
+
+- the candidates are inverse-CDF samples of the sampling distribution's
+  independent normals truncated to their box, and the noise Gaussian, both
+  from the counter-based Philox4x32-10 generator keyed by 64 bits drawn from
+  the controller's :class:`numpy.random.Generator`: a seed gives the same
+  run, and draw ``i`` does not depend on which thread computes it, so the
+  thread count never changes a result;
+- each candidate's ``M`` costs are reduced to its risk in the kernel for the
+  built-in measures (:class:`~rs3kit.risk.Expectation`,
+  :class:`~rs3kit.risk.VaR`, :class:`~rs3kit.risk.CVaR`,
+  :class:`~rs3kit.risk.WorstCase`) under uniform scenario weights; any
+  other measure, or weighted scenarios, gets the costs reduced in numpy.
+
+The random streams differ from the numpy path's (``distribution.sample``
+and ``rng.standard_normal``) but have the same distribution (tested
+statistically in ``tests/compile/test_iteration.py``).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rs3kit._quantile import CUMULATIVE_WEIGHT_TOL, _rank
+from rs3kit.compile.rollout import CompiledRollout, _threads
+from rs3kit.risk.base import RiskMeasure
+from rs3kit.risk.measures import CVaR, Expectation, VaR, WorstCase
+from rs3kit.sampling.base import SamplingDistribution
+from rs3kit.sampling.gaussian import AdaptiveGaussian, Gaussian
+from rs3kit.sampling.truncated import TruncatedGaussian
+from rs3kit.shape.base import ShapeFunction
+from rs3kit.shape.functions import Exponential
+
+__all__ = ["IterationDraw", "KernelIteration", "kernel_iteration", "normal_box"]
+
+FloatArray = NDArray[np.float64]
+
+# The kernel's risk codes (runtime.h). Exact types: a subclass may redefine
+# the measure, so it is reduced in numpy by its own _evaluate.
+_RISK_CODES: dict[type, int] = {Expectation: 1, VaR: 2, CVaR: 3, WorstCase: 4}
+# Rows longer than this are reduced in numpy (the kernel sorts on the stack).
+_KERNEL_RISK_MAX_SCENARIOS = 1024
+
+
+@functools.cache
+def _unbounded(dim: int) -> tuple[FloatArray, FloatArray]:
+    """``(-inf, +inf)`` bounds of ``dim`` coordinates (read-only, shared)."""
+    upper = np.full(dim, np.inf)
+    upper.flags.writeable = False
+    return -upper, upper
+
+
+def normal_box(
+    distribution: SamplingDistribution,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray] | None:
+    """A distribution as independent normals truncated to a box, if it is one.
+
+    Parameters
+    ----------
+    distribution : SamplingDistribution
+        A sampling distribution.
+
+    Returns
+    -------
+    tuple of four ndarrays of shape (D,), or None
+        ``(loc, scale, lower, upper)``: coordinate ``d`` is ``N(loc,
+        scale^2)`` truncated to ``[lower, upper]`` (infinite for an
+        untruncated normal). ``None`` for any other family, a correlated
+        Gaussian or a subclass (which may sample differently).
+    """
+    kind = type(distribution)
+    if kind is TruncatedGaussian:
+        truncated: TruncatedGaussian = distribution  # type: ignore[assignment]
+        return truncated.loc, truncated._scale, truncated.lower, truncated.upper
+    if kind is Gaussian:
+        gaussian: Gaussian = distribution  # type: ignore[assignment]
+        if gaussian._factor is not None:
+            return None  # correlated
+        return (gaussian.mean, gaussian._scale, *_unbounded(gaussian.dim))
+    if kind is AdaptiveGaussian:
+        adaptive: AdaptiveGaussian = distribution  # type: ignore[assignment]
+        return (adaptive.mean, np.sqrt(adaptive.variance), *_unbounded(adaptive.dim))
+    return None
+
+
+class IterationDraw(NamedTuple):
+    """What one kernel iteration drew and scored.
+
+    Parameters
+    ----------
+    eta : ndarray of shape (N, D)
+        The candidates.
+    costs : ndarray of shape (N, M)
+        Their trajectory costs on the ``M`` scenarios (``+inf``: diverged).
+    risks : ndarray of shape (N,)
+        Each candidate's risk.
+    noise : ndarray of shape (M, T, nu) or (N, M, T, nu)
+        The control noise the rollouts used.
+    weights : ndarray of shape (N,) or None
+        The shape function's normalised weights, when the kernel computed
+        them (an :class:`~rs3kit.shape.Exponential` shape).
+    """
+
+    eta: FloatArray
+    costs: FloatArray
+    risks: FloatArray
+    noise: FloatArray
+    weights: FloatArray | None
+
+
+class _Workspace:
+    """The buffers of one ``(N, M)``: inputs gathered into one array, outputs.
+
+    The kernel reads its small inputs from one preallocated array and writes
+    into preallocated outputs, so a call converts no array to a pointer.
+    """
+
+    def __init__(
+        self, n: int, m: int, dim: int, nx: int, n_params: int, noise_shape: tuple[int, ...]
+    ) -> None:
+        sizes = {"box": 4 * dim, "first": dim, "x0": m * nx, "params": m * n_params}
+        self.inputs = np.zeros(sum(sizes.values()))
+        self.views: dict[str, FloatArray] = {}
+        offset = 0
+        for name, size in sizes.items():
+            self.views[name] = self.inputs[offset : offset + size]
+            offset += size
+        self.box = self.views["box"].reshape(4, dim)
+        self.x0 = self.views["x0"].reshape(m, nx)
+        self.params = self.views["params"].reshape(m, n_params)
+        self.eta = np.empty((n, dim))
+        self.noise = np.empty(noise_shape)
+        self.costs = np.empty((n, m))
+        self.risks = np.empty(n)
+        self.moments = np.empty((2, dim))
+        self.weights = np.empty(n)
+        self.weighted = np.zeros(1, dtype=np.int64)
+        base = self.inputs.ctypes.data
+        step = self.inputs.itemsize
+        self.address = {
+            "loc": base,
+            "scale": base + dim * step,
+            "lower": base + 2 * dim * step,
+            "upper": base + 3 * dim * step,
+            "first": base + 4 * dim * step,
+            "x0": base + 5 * dim * step,
+            "params": base + (5 * dim + m * nx) * step,
+            "eta": self.eta.ctypes.data,
+            "noise": self.noise.ctypes.data,
+            "costs": self.costs.ctypes.data,
+            "risks": self.risks.ctypes.data,
+            "weights": self.weights.ctypes.data,
+            "weighted": self.weighted.ctypes.data,
+            "mean": self.moments.ctypes.data,
+            "variance": self.moments.ctypes.data + dim * step,
+        }
+
+
+class KernelIteration:
+    """Draw candidates and noise, roll out and reduce to risks in one kernel call.
+
+    Made by :func:`kernel_iteration`, which checks that every component is
+    one the kernel implements. The arrays of the returned
+    :class:`IterationDraw` are buffers of this object: the next call with the
+    same ``N`` and ``M`` overwrites them (copy what must outlive it).
+
+    Parameters
+    ----------
+    rollout : CompiledRollout
+        A fused rollout with the C backend.
+    risk : RiskMeasure
+        The risk measure.
+    noise_std : ndarray of shape (nu,)
+        Standard deviation of the additive Gaussian control noise.
+    per_candidate : bool
+        Independent noise per candidate ``(N, M, T, nu)`` instead of shared
+        ``(M, T, nu)`` (common random numbers).
+    shape : ShapeFunction, optional
+        The search's shape function: an :class:`~rs3kit.shape.Exponential`
+        (exact type) is applied in the kernel too, under uniform scenario
+        weights; others are left to the search loop.
+    """
+
+    def __init__(
+        self,
+        rollout: CompiledRollout,
+        risk: RiskMeasure,
+        noise_std: FloatArray,
+        *,
+        per_candidate: bool,
+        shape: ShapeFunction | None = None,
+    ) -> None:
+        library = rollout._library
+        if library is None:
+            message = "a KernelIteration needs a rollout with the C backend"
+            raise ValueError(message)
+        kernel = library.rs3_iteration
+        kernel.restype = ctypes.c_int
+        pointer = ctypes.c_void_p
+        kernel.argtypes = [
+            ctypes.c_long,
+            ctypes.c_long,
+            ctypes.c_long,
+            ctypes.c_int,
+            ctypes.c_uint32,
+            ctypes.c_uint32,
+            *([pointer] * 9),
+            ctypes.c_int,
+            pointer,
+            pointer,
+            ctypes.c_int,
+            ctypes.c_long,
+            ctypes.c_double,
+            pointer,
+            ctypes.c_double,
+            pointer,
+            pointer,
+        ]
+        self._kernel = kernel
+        self._kappa = float(shape.kappa) if type(shape) is Exponential else 0.0
+        evaluate = library.rs3_evaluate
+        evaluate.restype = ctypes.c_int
+        evaluate.argtypes = [
+            ctypes.c_long,
+            ctypes.c_long,
+            ctypes.c_long,
+            ctypes.c_int,
+            *([pointer] * 4),
+            ctypes.c_int,
+            pointer,
+            ctypes.c_int,
+            ctypes.c_long,
+            ctypes.c_double,
+            pointer,
+        ]
+        self._evaluate = evaluate
+        moments = library.rs3_truncnorm_moments
+        moments.restype = ctypes.c_long
+        moments.argtypes = [ctypes.c_long, *([pointer] * 6)]
+        self._moments = moments
+        self.rollout = rollout
+        self.risk = risk
+        self.noise_std = np.array(noise_std, dtype=np.float64)
+        self._noise_std_address = self.noise_std.ctypes.data
+        self.per_candidate = per_candidate
+        self._risk_code = _RISK_CODES.get(type(risk), 0)
+        self._gamma = float(getattr(risk, "gamma", 0.0))
+        # The VaR's order statistic as the measures define it (CVaR's without
+        # tolerance, see CVaR._kolla).
+        self._tolerance = 0.0 if isinstance(risk, CVaR) else CUMULATIVE_WEIGHT_TOL
+        self._workspaces: dict[tuple[int, int, int], _Workspace] = {}
+
+    def cache_moments(self, distribution: SamplingDistribution) -> None:
+        """Give a truncated Gaussian its moments from the kernel's C code.
+
+        A :class:`~rs3kit.sampling.TruncatedGaussian` computes its truncated
+        mean and variance on first use, in numpy, in about thirty array
+        operations on ``D`` values; the controller needs them for every
+        iteration. The kernel library computes the same formulas in C (to
+        about ``1e-12`` relative, tested); narrow intervals, which need the
+        quadrature, are left to numpy. Other families are left alone.
+
+        Parameters
+        ----------
+        distribution : SamplingDistribution
+            The distribution.
+        """
+        if type(distribution) is TruncatedGaussian and "_moments" not in distribution.__dict__:
+            box = normal_box(distribution)
+            work = self._workspace(1, 1, distribution.dim)
+            for row, values in zip(work.box, box, strict=True):  # type: ignore[arg-type]
+                row[:] = values
+            self._cache_moments(distribution, work)
+
+    def _cache_moments(self, distribution: SamplingDistribution, work: _Workspace) -> None:
+        """:meth:`cache_moments` with the box already in ``work``."""
+        if type(distribution) is not TruncatedGaussian or "_moments" in distribution.__dict__:
+            return
+        address = work.address
+        narrow = self._moments(
+            distribution.dim,
+            address["loc"],
+            address["scale"],
+            address["lower"],
+            address["upper"],
+            address["mean"],
+            address["variance"],
+        )
+        if narrow == 0:
+            truncated: TruncatedGaussian = distribution  # type: ignore[assignment]
+            truncated._cache_moments(work.moments[0], work.moments[1])
+
+    @functools.lru_cache(maxsize=8)  # noqa: B019 (one entry per M, the object lives long)
+    def _rank(self, m: int) -> int:
+        """The 0-based order statistic of the VaR among ``M`` costs."""
+        return _rank(self._gamma, m, self._tolerance)
+
+    def _workspace(self, n: int, m: int, dim: int) -> _Workspace:
+        """The buffers for ``(N, M, D)`` (made on first use, kept for the last few)."""
+        key = (n, m, dim)
+        workspace = self._workspaces.get(key)
+        if workspace is None:
+            if len(self._workspaces) >= 4:
+                self._workspaces.clear()
+            rollout = self.rollout
+            lead = (n, m) if self.per_candidate else (m,)
+            workspace = _Workspace(
+                n,
+                m,
+                dim,
+                rollout.nx,
+                rollout.dynamics.n_params,
+                (*lead, rollout.horizon, rollout.nu),
+            )
+            self._workspaces[key] = workspace
+        return workspace
+
+    def __call__(
+        self,
+        distribution: SamplingDistribution,
+        n: int,
+        x0: FloatArray,
+        params: FloatArray,
+        weights: FloatArray | None,
+        *,
+        include_mean: bool,
+        rng: np.random.Generator,
+    ) -> IterationDraw:
+        """Run one iteration.
+
+        Parameters
+        ----------
+        distribution : SamplingDistribution
+            The sampling distribution (one :func:`normal_box` accepts).
+        n : int
+            ``N``, the number of candidates.
+        x0 : ndarray of shape (M, nx)
+            Initial states of the scenarios (finite).
+        params : ndarray of shape (M, n_params)
+            Their model parameters (finite).
+        weights : ndarray of shape (M,) or None
+            Scenario probabilities (``None``: uniform, reduced in the kernel).
+        include_mean : bool
+            Make the first candidate the distribution's mean.
+        rng : numpy.random.Generator
+            Gives the 64-bit Philox key of this iteration (one draw).
+
+        Returns
+        -------
+        IterationDraw
+            Candidates, costs, risks and the noise (buffers, see the class).
+
+        Raises
+        ------
+        TypeError
+            If the distribution is not one the kernel samples.
+        """
+        box = normal_box(distribution)
+        if box is None:
+            message = f"the kernel cannot sample a {type(distribution).__name__}"
+            raise TypeError(message)
+        m = x0.shape[0]
+        work = self._workspace(n, m, distribution.dim)
+        for row, values in zip(work.box, box, strict=True):
+            row[:] = values
+        work.x0[:] = x0
+        work.params[:] = params
+        self._cache_moments(distribution, work)
+        if include_mean:
+            work.views["first"][:] = distribution.mean
+        # 64 raw bits of the controller's generator: its state moves on, so a
+        # seed fixes every key.
+        key = int(rng.bit_generator.random_raw())
+        code = self._risk_code if weights is None and m <= _KERNEL_RISK_MAX_SCENARIOS else 0
+        address = work.address
+        rollout = self.rollout
+        horizon = rollout.horizon
+        overflowed = self._kernel(
+            n,
+            m,
+            horizon,
+            _threads(n * m * horizon * rollout.instructions, rollout.num_threads),
+            key & 0xFFFFFFFF,
+            key >> 32,
+            address["x0"],
+            address["params"],
+            address["loc"],
+            address["scale"],
+            address["lower"],
+            address["upper"],
+            address["first"] if include_mean else None,
+            address["eta"],
+            self._noise_std_address,
+            int(self.per_candidate),
+            address["noise"],
+            address["costs"],
+            code,
+            self._rank(m),
+            self._gamma,
+            address["risks"],
+            self._kappa,
+            address["weights"],
+            address["weighted"],
+        )
+        risks = self._finish(work, code, weights, overflowed)
+        return IterationDraw(
+            eta=work.eta,
+            costs=work.costs,
+            risks=risks,
+            noise=work.noise,
+            weights=work.weights if work.weighted[0] else None,
+        )
+
+    def score(
+        self,
+        eta: FloatArray,
+        x0: FloatArray,
+        params: FloatArray,
+        weights: FloatArray | None,
+        noise: FloatArray,
+    ) -> FloatArray:
+        """The risks of given candidates on given scenarios (a plan after a solve).
+
+        Parameters
+        ----------
+        eta : ndarray of shape (N, D)
+            Candidates (finite).
+        x0 : ndarray of shape (M, nx)
+            Initial states.
+        params : ndarray of shape (M, n_params)
+            Model parameters.
+        weights : ndarray of shape (M,) or None
+            Scenario probabilities.
+        noise : ndarray of shape (M, T, nu) or (N, M, T, nu)
+            The control noise, shared or per candidate.
+
+        Returns
+        -------
+        ndarray of shape (N,)
+            The risks (a new array).
+        """
+        n, dim = eta.shape
+        m = x0.shape[0]
+        work = self._workspace(n, m, dim)
+        work.eta[:] = eta
+        work.x0[:] = x0
+        work.params[:] = params
+        noise_c = np.ascontiguousarray(noise, dtype=np.float64)
+        code = self._risk_code if weights is None and m <= _KERNEL_RISK_MAX_SCENARIOS else 0
+        address = work.address
+        rollout = self.rollout
+        horizon = rollout.horizon
+        overflowed = self._evaluate(
+            n,
+            m,
+            horizon,
+            _threads(n * m * horizon * rollout.instructions, rollout.num_threads),
+            address["x0"],
+            address["params"],
+            address["eta"],
+            noise_c.ctypes.data,
+            int(noise_c.ndim == 4),
+            address["costs"],
+            code,
+            self._rank(m),
+            self._gamma,
+            address["risks"],
+        )
+        return self._finish(work, code, weights, overflowed).copy()
+
+    def _finish(
+        self, work: _Workspace, code: int, weights: FloatArray | None, overflowed: int
+    ) -> FloatArray:
+        """The risks after a kernel call: numpy's where the kernel did not reduce."""
+        if code == 0:
+            return self.risk(work.costs, weights)
+        risks = work.risks
+        if overflowed:
+            # +inf from a diverged rollout is right; +inf from an overflowing
+            # sum of finite costs is not: the measure rescales those rows.
+            redo = np.isinf(risks) & np.isfinite(work.costs).all(axis=1)
+            risks[redo] = self.risk(work.costs[redo])
+        return risks
+
+
+def kernel_iteration(
+    rollout: object,
+    distribution: SamplingDistribution,
+    risk: RiskMeasure,
+    noise_std: FloatArray | None,
+    *,
+    per_candidate: bool,
+    shape: ShapeFunction | None = None,
+) -> KernelIteration | None:
+    """The kernel iteration for these components, or ``None`` if one is not supported.
+
+    Parameters
+    ----------
+    rollout : object
+        The controller's rollout; only a :class:`CompiledRollout` with the C
+        backend qualifies.
+    distribution : SamplingDistribution
+        The sampling distribution: a :class:`~rs3kit.sampling.TruncatedGaussian`,
+        a diagonal :class:`~rs3kit.sampling.Gaussian` or an
+        :class:`~rs3kit.sampling.AdaptiveGaussian` (exact types).
+    risk : RiskMeasure
+        Any measure (the built-ins are reduced in the kernel).
+    noise_std : ndarray of shape (nu,) or None
+        The scenario source's Gaussian control noise; ``None`` when its noise
+        is not Gaussian with a fixed standard deviation.
+    per_candidate : bool
+        Independent noise per candidate.
+    shape : ShapeFunction, optional
+        The shape function (an :class:`~rs3kit.shape.Exponential` is applied
+        in the kernel).
+
+    Returns
+    -------
+    KernelIteration or None
+        ``None`` when the numpy path must be used.
+    """
+    if not isinstance(rollout, CompiledRollout) or rollout._library is None:
+        return None
+    if noise_std is None or normal_box(distribution) is None:
+        return None
+    return KernelIteration(rollout, risk, noise_std, per_candidate=per_candidate, shape=shape)
