@@ -33,8 +33,8 @@ __all__ = [
 
 # -fno-math-errno and -fno-trapping-math let GCC vectorise sqrt, floor and
 # friends; neither changes a computed value. Without the sin and cos builtins
-# GCC does not fuse them into a scalar sincos (the kernels declare them
-# const instead). 512-bit vectors hold one lane block of doubles.
+# (double and float) GCC does not fuse them into a scalar sincos or sincosf
+# (the kernels declare them const instead). 512-bit vectors hold one lane block of doubles.
 _BASE_FLAGS = (
     "-O3",
     "-march=native",
@@ -45,6 +45,8 @@ _BASE_FLAGS = (
     "-fno-trapping-math",
     "-fno-builtin-sin",
     "-fno-builtin-cos",
+    "-fno-builtin-sinf",
+    "-fno-builtin-cosf",
     *(("-mprefer-vector-width=512",) if platform.machine() in ("x86_64", "AMD64") else ()),
 )
 _STRICT_FLAGS = ("-ffp-contract=off",)

@@ -174,7 +174,8 @@ class KernelIteration:
     Made by :func:`kernel_iteration`, which checks that every component is
     one the kernel implements. The arrays of the returned
     :class:`IterationDraw` are buffers of this object: the next call with the
-    same ``N`` and ``M`` overwrites them (copy what must outlive it).
+    same ``N`` and ``M`` overwrites them (copy what must outlive it). For the
+    same reason one object serves one thread (a controller each).
 
     Parameters
     ----------
@@ -533,6 +534,8 @@ def kernel_iteration(
     """
     if not isinstance(rollout, CompiledRollout) or rollout._library is None:
         return None
+    if rollout.dtype != "float64":
+        return None  # the runtime and rs3_iteration are float64
     if noise_std is None or normal_box(distribution) is None:
         return None
     return KernelIteration(rollout, risk, noise_std, per_candidate=per_candidate, shape=shape)

@@ -311,6 +311,15 @@ class CompiledRollout(BatchedRollout):
         :func:`compile_rollout`).
     policy : SymbolicPolicy or None
         The control law in the loop (``None``: open loop).
+    dtype : {"float64", "float32"}, default "float64"
+        What the C kernel computes in (inputs are converted, costs and
+        trajectories returned as float64).
+
+    Attributes
+    ----------
+    instructions : int
+        Operations of one time step of the program (the work measure of the
+        thread count).
     """
 
     def __init__(
@@ -324,6 +333,7 @@ class CompiledRollout(BatchedRollout):
         library: ctypes.CDLL | None,
         num_threads: int | None,
         policy: SymbolicPolicy | None = None,
+        dtype: str = "float64",
     ) -> None:
         self.dynamics = dynamics
         self.cost = cost
@@ -332,6 +342,7 @@ class CompiledRollout(BatchedRollout):
         self.nx, self.nu = dynamics.nx, dynamics.nu
         self.block = dynamics.nu if policy is None else policy.block_size
         self.backend = backend
+        self.dtype = dtype if library is not None else "float64"
         self.num_threads = num_threads
         self._stage = stage
         self._terminal = terminal
@@ -346,10 +357,10 @@ class CompiledRollout(BatchedRollout):
                 ctypes.c_long,
                 ctypes.c_long,
                 ctypes.c_int,
-                *([_DOUBLE_P] * 4),
+                *([ctypes.c_void_p] * 4),
                 ctypes.c_long,
                 ctypes.c_long,
-                *([_DOUBLE_P] * 3),
+                *([ctypes.c_void_p] * 3),
             ]
             self._kernel = kernel
 
@@ -399,24 +410,35 @@ class CompiledRollout(BatchedRollout):
                 shared_noise=shared,
                 record=record,
             )
-        costs = np.empty((n, m))
-        states = np.empty((n, m, horizon + 1, nx)) if record else None
-        applied = np.empty((n, m, horizon, nu)) if record else None
+        real = np.dtype(self.dtype)
+        if real != np.float64 and max(n * horizon * self.block, n * m * horizon * nu) >= 2**31:
+            message = (
+                f"a float32 kernel indexes with 32-bit offsets: N * T * block = "
+                f"{n * horizon * self.block} and N * M * T * nu = {n * m * horizon * nu} must be "
+                "below 2**31 (split the batch or use float64)"
+            )
+            raise ValueError(message)
+        arrays = (x0_c, params_c, controls_c, noise_c)
+        inputs = [np.ascontiguousarray(a, dtype=real) for a in arrays]
+        costs = np.empty((n, m), dtype=real)
+        states = np.empty((n, m, horizon + 1, nx), dtype=real) if record else None
+        applied = np.empty((n, m, horizon, nu), dtype=real) if record else None
         self._kernel(
             n,
             m,
             horizon,
             _threads(n * m * horizon * self.instructions, self.num_threads),
-            _pointer(x0_c),
-            _pointer(params_c),
-            _pointer(controls_c),
-            _pointer(noise_c),
+            *(a.ctypes.data for a in inputs),
             strides[0],
             strides[1],
-            _pointer(costs),
-            _pointer(states),
-            _pointer(applied),
+            costs.ctypes.data,
+            None if states is None else states.ctypes.data,
+            None if applied is None else applied.ctypes.data,
         )
+        if real != np.float64:
+            costs = costs.astype(np.float64)
+            states = None if states is None else states.astype(np.float64)
+            applied = None if applied is None else applied.astype(np.float64)
         return costs, states, applied
 
     def __repr__(self) -> str:
@@ -436,6 +458,7 @@ def compile_rollout(
     num_threads: int | None = None,
     policy: Policy | None = None,
     stepped: bool = False,
+    dtype: str = "float64",
 ) -> RecordingRollout:
     """Build the fastest batched rollout of a model, a cost and a policy.
 
@@ -488,6 +511,15 @@ def compile_rollout(
     stepped : bool, default False
         Build the stepped rollout even when everything is symbolic (the same
         costs as the fused kernel, to rounding).
+    dtype : {"float64", "float32"}, default "float64"
+        What the fused C kernel computes in. ``"float32"`` works on blocks of
+        16 samples (one 512-bit register, two 256-bit ones) with the float
+        versions of the math functions: about twice the throughput, at a
+        relative error near ``1e-6`` per step in the costs (see the guide's
+        accuracy study). It needs the C backend (``backend="numpy"`` is an
+        error; ``"auto"`` without a compiler falls back to the float64 numpy
+        backend, with the warning), and the controller's in-kernel
+        iteration is float64 only (a float32 rollout draws with numpy).
 
     Returns
     -------
@@ -516,6 +548,15 @@ def compile_rollout(
             message = f"{name} must be a {kind.__name__}, got {type(value).__name__}"
             raise TypeError(message)
     horizon = check_positive_int(horizon, "horizon")
+    if dtype not in ("float64", "float32"):
+        message = f"dtype must be 'float64' or 'float32', got {dtype!r}"
+        raise ValueError(message)
+    if dtype == "float32" and backend == "numpy":
+        message = "dtype='float32' needs the C backend (the numpy backend computes in float64)"
+        raise ValueError(message)
+    if dtype == "float32" and strict:
+        message = "strict=True rounds like the float64 numpy backend: it needs dtype='float64'"
+        raise ValueError(message)
     if num_threads is not None:
         num_threads = check_positive_int(num_threads, "num_threads")
     if policy is not None:
@@ -545,7 +586,8 @@ def compile_rollout(
 
     def build() -> ctypes.CDLL:
         vector = not strict and vector_math_available()
-        return load_library(rollout_source(stage, terminal, vector_math=vector), strict=strict)
+        source = rollout_source(stage, terminal, vector_math=vector, dtype=dtype)
+        return load_library(source, strict=strict)
 
     name, library = _resolve_backend(backend, build)
     return CompiledRollout(
@@ -558,6 +600,7 @@ def compile_rollout(
         library,  # type: ignore[arg-type]
         num_threads,
         policy,  # type: ignore[arg-type]
+        dtype,
     )
 
 

@@ -329,6 +329,12 @@ def test_only_supported_components_get_a_kernel_iteration(rollout) -> None:
         kernel_iteration(numpy_rollout, distribution, CVaR(0.9), np.ones(1), per_candidate=False)
         is None
     )
+    single = compile_rollout(
+        Pendulum(), rollout.cost, HORIZON, policy=OpenLoopPolicy(2, 1, HORIZON), dtype="float32"
+    )
+    assert (
+        kernel_iteration(single, distribution, CVaR(0.9), np.ones(1), per_candidate=False) is None
+    )
 
 
 def test_the_controller_is_reproducible_from_its_seed_on_both_paths() -> None:

@@ -372,3 +372,48 @@ def test_the_thread_count_follows_the_work(monkeypatch) -> None:
     monkeypatch.setenv("RS3KIT_NUM_THREADS", "2")
     assert rollout_module._threads(100 * minimum, None) == 2
     assert rollout_module._threads(minimum, None) == 1
+
+
+FLOAT32_CASES = ("pendulum", "pendulum-gym", "cartpole", "quadcopter")
+
+
+@pytest.mark.parametrize("name", FLOAT32_CASES)
+def test_float32_rollouts_agree_with_float64(name) -> None:
+    # Over 20 steps from the same inputs the float kernel (16 lanes, float
+    # libmvec) stays within 1e-5 relative of the double one (measured at most
+    # 1.7e-6; float rounds at 6e-8 a step, the dynamics amplify it).
+    model, cost = CASES[name]
+    rng = np.random.default_rng(12)
+    x0, params, controls, noise = _inputs(model, rng, n=40, m=6, horizon=20)
+    double = compile_rollout(model, cost, 20, backend="c")
+    single = compile_rollout(model, cost, 20, backend="c", dtype="float32")
+    assert single.dtype == "float32"
+    expected = double.trajectories(x0, params, controls, noise)
+    got = single.trajectories(x0, params, controls, noise)
+    assert got.costs.dtype == got.states.dtype == np.float64
+    finite = np.isfinite(expected.costs)
+    np.testing.assert_array_equal(np.isfinite(got.costs), finite)
+    np.testing.assert_allclose(got.costs[finite], expected.costs[finite], rtol=1e-5)
+
+
+def test_float32_needs_the_c_backend_and_a_known_dtype() -> None:
+    model, cost = CASES["pendulum"]
+    with pytest.raises(ValueError, match="dtype must be"):
+        compile_rollout(model, cost, 5, dtype="float16")
+    with pytest.raises(ValueError, match="needs the C backend"):
+        compile_rollout(model, cost, 5, dtype="float32", backend="numpy")
+    with pytest.raises(ValueError, match="strict=True"):
+        compile_rollout(model, cost, 5, dtype="float32", strict=True)
+
+
+def test_float32_thread_counts_give_bit_identical_costs() -> None:
+    model, cost = CASES["cartpole"]
+    rng = np.random.default_rng(5)
+    x0, params, controls, noise = _inputs(model, rng, n=300, m=8, horizon=15)
+    costs = [
+        compile_rollout(model, cost, 15, backend="c", dtype="float32", num_threads=threads)(
+            x0, params, controls, noise
+        )
+        for threads in (1, 2)
+    ]
+    np.testing.assert_array_equal(costs[0], costs[1])

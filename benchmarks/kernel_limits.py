@@ -1,0 +1,205 @@
+"""How close the rollout kernels run to this machine's arithmetic limit.
+
+For the pendulum (RK4), the cart-pole (RK4) and the quadcopter (RK4) this
+script
+
+1. counts the operations of one time step of the fused kernel by kind (the
+   stage program's nodes that the kernel computes inside the time loop:
+   hoisted parameter-only nodes, constants and inputs excluded);
+2. measures, in this run, the throughput of each kind of operation on lane
+   blocks of 8 doubles, compiled with the kernels' own flags (``+ - *``,
+   ``min``/``max`` as comparisons, ``/``, ``sqrt``, ``floor``, libmvec's
+   ``sin``, ``cos``, ``exp``): many independent chains, so latency is hidden;
+3. adds them up (perfect overlap, every operation at its measured
+   throughput, no loads, stores or loop overhead): the limit per sample-step
+   on one core, and on two cores (half of it);
+4. times the real kernel at 4096 x 16 x 100 on two threads and prints its
+   ratio to the two-core limit.
+
+Run: ``python benchmarks/kernel_limits.py [--repeat R]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ctypes
+import time
+from collections import Counter
+
+import casadi as ca
+import numpy as np
+
+from rs3kit.compile import compile_rollout
+from rs3kit.compile.build import load_library, vector_math_available
+from rs3kit.compile.graph import rollout_programs
+from rs3kit.costs import QuadraticCost
+from rs3kit.systems import CartPole, Pendulum, Quadcopter
+
+SYSTEMS = {
+    "pendulum": (
+        Pendulum(integrator="rk4"),
+        QuadraticCost([3.0, 0.01], [0.01], [0.0, 0.0], angles=(0,)),
+    ),
+    "cartpole": (
+        CartPole(integrator="rk4"),
+        QuadraticCost([0.01, 0.1, 1.0, 0.1], [0.001], [0.0] * 4, angles=(2,)),
+    ),
+    "quadcopter": (
+        Quadcopter(),
+        QuadraticCost(np.ones(12), 0.01 * np.ones(4), [2, 2, 2] + [0.0] * 9, angles=(3, 4, 5)),
+    ),
+}
+
+# Operation kinds: the C expression of one operation on x (and a constant c).
+KINDS = {
+    "add/sub/mul/neg": "x * c + 0.25",  # counted per operation below: an FMA is two
+    "min/max": "(x < c ? x : c) * 1.0001",
+    "div": "c / (x + 1.5)",
+    "sqrt": "sqrt(x + 1.0)",
+    "floor": "floor(x * 3.0)",
+    "sin": "sin(x)",
+    "cos": "cos(x)",
+    "exp": "exp(-x)",
+}
+KIND_OF = {
+    ca.OP_ADD: "add/sub/mul/neg",
+    ca.OP_SUB: "add/sub/mul/neg",
+    ca.OP_MUL: "add/sub/mul/neg",
+    ca.OP_NEG: "add/sub/mul/neg",
+    ca.OP_TWICE: "add/sub/mul/neg",
+    ca.OP_SQ: "add/sub/mul/neg",
+    ca.OP_FMIN: "min/max",
+    ca.OP_FMAX: "min/max",
+    ca.OP_DIV: "div",
+    ca.OP_INV: "div",
+    ca.OP_SQRT: "sqrt",
+    ca.OP_FLOOR: "floor",
+    ca.OP_SIN: "sin",
+    ca.OP_COS: "cos",
+    ca.OP_EXP: "exp",
+}
+CHAINS = 8
+LANES = 8
+
+
+def _probe_source(expression: str, vector: bool) -> str:
+    """C source timing ``expression`` on CHAINS independent lane blocks."""
+    declarations = ""
+    for name in ("sin", "cos", "exp"):
+        if vector:
+            declarations += "#pragma omp declare simd notinbranch\n"
+        declarations += f"double {name}(double) __attribute__((const));\n"
+    return f"""#include <math.h>
+{declarations}
+double probe(long reps)
+{{
+    double v[{CHAINS}][{LANES}];
+    for (int k = 0; k < {CHAINS}; ++k)
+        for (int l = 0; l < {LANES}; ++l) v[k][l] = 0.1 + 0.01 * (k * {LANES} + l);
+    const double c = 0.999;
+    for (long r = 0; r < reps; ++r)
+        for (int k = 0; k < {CHAINS}; ++k) {{
+            #pragma omp simd
+            for (int l = 0; l < {LANES}; ++l) {{
+                const double x = v[k][l];
+                v[k][l] = {expression};
+            }}
+        }}
+    double total = 0.0;
+    for (int k = 0; k < {CHAINS}; ++k)
+        for (int l = 0; l < {LANES}; ++l) total += v[k][l];
+    return total;
+}}
+"""
+
+
+def operation_costs(repeat: int) -> dict[str, float]:
+    """Nanoseconds per element of each kind of operation, on one core."""
+    vector = vector_math_available()
+    costs = {}
+    for kind, expression in KINDS.items():
+        library = load_library(_probe_source(expression, vector), strict=False)
+        probe = library.probe
+        probe.restype = ctypes.c_double
+        probe.argtypes = [ctypes.c_long]
+        reps = 200_000
+        probe(reps // 10)
+        best = np.inf
+        for _ in range(repeat):
+            start = time.perf_counter()
+            probe(reps)
+            best = min(best, time.perf_counter() - start)
+        elements = reps * CHAINS * LANES
+        # The arithmetic probe is an FMA: a multiply and an add in one.
+        per = 2 if kind == "add/sub/mul/neg" else 1
+        costs[kind] = best / elements / per * 1e9
+    # The probes of these carry one arithmetic operation besides.
+    for kind in ("min/max", "div", "sqrt", "floor", "exp"):
+        costs[kind] = max(costs[kind] - costs["add/sub/mul/neg"], 0.0)
+    return costs
+
+
+def operation_counts(name: str) -> Counter[str]:
+    """Operations of one time step of the fused kernel, by kind."""
+    model, cost = SYSTEMS[name]
+    stage, _ = rollout_programs(model, cost, None)
+    hoisted = stage.constant_in_loop((0, 1, 2))
+    counts: Counter[str] = Counter()
+    for k, node in enumerate(stage.nodes):
+        if hoisted[k] or node.op in (ca.OP_CONST, ca.OP_INPUT):
+            continue
+        counts[KIND_OF.get(node.op, "other")] += 1
+    return counts
+
+
+def kernel_time(name: str, repeat: int, threads: int = 2) -> float:
+    """Nanoseconds per sample-step of the fused kernel at 4096 x 16 x 100."""
+    model, cost = SYSTEMS[name]
+    n, m, horizon = 4096, 16, 100
+    rollout = compile_rollout(model, cost, horizon, backend="c", num_threads=threads)
+    rng = np.random.default_rng(0)
+    x0 = 0.1 * rng.normal(size=(m, model.nx))
+    span = np.where(np.isfinite(model.control_upper), model.control_upper, 1.0)
+    controls = rng.uniform(-0.5, 0.5, (n, horizon, model.nu)) * span
+    if name == "quadcopter":
+        controls = np.tile([[9.81 * 1.0, 0.0, 0.0, 0.0]], (n, horizon, 1)) * 0.5
+    noise = 0.1 * rng.normal(size=(m, horizon, model.nu))
+    rollout(x0, None, controls, noise)
+    best = np.inf
+    for _ in range(repeat):
+        start = time.perf_counter()
+        rollout(x0, None, controls, noise)
+        best = min(best, time.perf_counter() - start)
+    return best / (n * m * horizon) * 1e9
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=5, help="timings per figure (best kept)")
+    args = parser.parse_args()
+    costs = operation_costs(args.repeat)
+    print("operation throughput on one core, ns per element (8-lane blocks, this run):")
+    for kind, value in costs.items():
+        print(f"  {kind:<18}{value:8.3f}")
+    print()
+    print(
+        f"{'system':<12}{'ops per step':>40}{'limit 1 core':>14}{'limit 2 cores':>15}"
+        f"{'kernel 2 thr':>14}{'kernel/limit':>14}"
+    )
+    for name in SYSTEMS:
+        counts = operation_counts(name)
+        unknown = counts.pop("other", 0)
+        limit = sum(costs[kind] * count for kind, count in counts.items())
+        measured = kernel_time(name, args.repeat)
+        summary = ", ".join(f"{count} {kind.split('/')[0]}" for kind, count in counts.most_common())
+        if unknown:
+            summary += f", {unknown} other (not counted)"
+        print(
+            f"{name:<12}{summary:>40}{limit:12.2f} ns{limit / 2:13.2f} ns"
+            f"{measured:12.2f} ns{measured / (limit / 2):13.2f}x"
+        )
+    print("(ns per sample-step at 4096 x 16 x 100, float64; the limit assumes perfect overlap)")
+
+
+if __name__ == "__main__":
+    main()
