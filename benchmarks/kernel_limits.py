@@ -8,8 +8,9 @@ script
    hoisted parameter-only nodes, constants and inputs excluded);
 2. measures, in this run, the throughput of each kind of operation on lane
    blocks of 8 doubles, compiled with the kernels' own flags (``+ - *``,
-   ``min``/``max`` as comparisons, ``/``, ``sqrt``, ``floor``, libmvec's
-   ``sin``, ``cos``, ``exp``): many independent chains, so latency is hidden;
+   ``min``/``max`` as comparisons, ``/``, ``sqrt``, ``floor``, the kernels'
+   inline ``sin`` and ``cos`` (``trig.h``), libmvec's ``exp``): many
+   independent chains, so latency is hidden;
 3. adds them up (perfect overlap, every operation at its measured
    throughput, no loads, stores or loop overhead): the limit per sample-step
    on one core, and on two cores (half of it);
@@ -31,6 +32,7 @@ import numpy as np
 
 from rs3kit.compile import compile_rollout
 from rs3kit.compile.build import load_library, vector_math_available
+from rs3kit.compile.codegen import TRIG
 from rs3kit.compile.graph import rollout_programs
 from rs3kit.costs import QuadraticCost
 from rs3kit.systems import CartPole, Pendulum, Quadcopter
@@ -57,8 +59,9 @@ KINDS = {
     "div": "c / (x + 1.5)",
     "sqrt": "sqrt(x + 1.0)",
     "floor": "floor(x * 3.0)",
-    "sin": "sin(x)",
-    "cos": "cos(x)",
+    "sin": "rs3_sin(x)",
+    "cos": "rs3_cos(x)",
+    "sin+cos": "rs3_sin(x) + rs3_cos(x)",  # one angle's pair shares its reduction
     "exp": "exp(-x)",
 }
 KIND_OF = {
@@ -85,12 +88,12 @@ LANES = 8
 def _probe_source(expression: str, vector: bool) -> str:
     """C source timing ``expression`` on CHAINS independent lane blocks."""
     declarations = ""
-    for name in ("sin", "cos", "exp"):
-        if vector:
-            declarations += "#pragma omp declare simd notinbranch\n"
-        declarations += f"double {name}(double) __attribute__((const));\n"
+    if vector:
+        declarations += "#pragma omp declare simd notinbranch\n"
+    declarations += "double exp(double) __attribute__((const));\n"
     return f"""#include <math.h>
 {declarations}
+{TRIG}
 double probe(long reps)
 {{
     double v[{CHAINS}][{LANES}];
@@ -134,7 +137,7 @@ def operation_costs(repeat: int) -> dict[str, float]:
         per = 2 if kind == "add/sub/mul/neg" else 1
         costs[kind] = best / elements / per * 1e9
     # The probes of these carry one arithmetic operation besides.
-    for kind in ("min/max", "div", "sqrt", "floor", "exp"):
+    for kind in ("min/max", "div", "sqrt", "floor", "exp", "sin+cos"):
         costs[kind] = max(costs[kind] - costs["add/sub/mul/neg"], 0.0)
     return costs
 
@@ -145,11 +148,20 @@ def operation_counts(name: str) -> Counter[str]:
     stage, _ = rollout_programs(model, cost, None)
     hoisted = stage.constant_in_loop((0, 1, 2))
     counts: Counter[str] = Counter()
+    angles = {ca.OP_SIN: set(), ca.OP_COS: set()}
     for k, node in enumerate(stage.nodes):
         if hoisted[k] or node.op in (ca.OP_CONST, ca.OP_INPUT):
             continue
+        if node.op in angles:
+            angles[node.op].add(node.args[0])
+            continue
         counts[KIND_OF.get(node.op, "other")] += 1
-    return counts
+    # The sine and cosine of one angle share the inline reduction: one pair.
+    pairs = angles[ca.OP_SIN] & angles[ca.OP_COS]
+    counts["sin+cos"] += len(pairs)
+    counts["sin"] += len(angles[ca.OP_SIN] - pairs)
+    counts["cos"] += len(angles[ca.OP_COS] - pairs)
+    return +counts
 
 
 def kernel_time(name: str, repeat: int, threads: int = 2) -> float:

@@ -19,9 +19,10 @@ share of the step:
 - ``plan``: scoring the plan after the search, averaging and the shift;
 - ``rest``: the loop, the policy's control and the bookkeeping.
 
-The timers add about a microsecond per wrapped call, counted in the parts.
-Every figure is measured in this run; the first block compares the two
-paths as a ratio. Run: ``python benchmarks/step_breakdown.py [--steps S]``.
+The timers add about a microsecond per wrapped call, counted in the parts
+(so the compiled code's share is a lower bound); of three rounds the
+fastest is shown, since the machine's speed drifts. Every figure is
+measured in this run; the first block compares the two paths as a ratio. Run: ``python benchmarks/step_breakdown.py [--steps S]``.
 """
 
 from __future__ import annotations
@@ -185,7 +186,9 @@ def main() -> None:
         print(f"  {label:<22}{min(medians[label]) * 1e3:8.3f} ms")
     print(f"  numpy / in-kernel      {slow / fast:8.2f}x")
     for label, controller in controllers.items():
-        parts = breakdown(controller, state, args.steps)
+        # Three rounds, the least disturbed one kept: the machine's speed drifts.
+        rounds = [breakdown(controller, state, max(1, args.steps // 3)) for _ in range(3)]
+        parts = min(rounds, key=lambda measured: measured["total"])
         total = parts.pop("total")
         print(f"\n{label}: {total * 1e3:.3f} ms per step with timers")
         accounted = 0.0
@@ -196,10 +199,9 @@ def main() -> None:
         print(f"  {'rest: loop, policy, bookkeeping':<46}{rest * 1e6:9.1f} us {rest / total:7.1%}")
         compiled = sum(seconds for part, seconds in parts.items() if part.startswith("C:"))
         if compiled:
-            untimed = min(medians[label])
             print(
-                f"  compiled code {compiled * 1e6:.0f} us: {compiled / total:.1%} of the timed "
-                f"step, {compiled / untimed:.1%} of the untimed median step"
+                f"  compiled code {compiled * 1e6:.0f} us: {compiled / total:.1%} of the step "
+                "(the timers' own cost counts against the Python parts)"
             )
 
 

@@ -23,7 +23,15 @@ import numpy as np
 
 from rs3kit.compile.graph import OPS, VECTOR_MATH, Program
 
-__all__ = ["LANES", "PRECISIONS", "RUNTIME", "Precision", "rollout_source", "step_source"]
+__all__ = [
+    "LANES",
+    "PRECISIONS",
+    "RUNTIME",
+    "TRIG",
+    "Precision",
+    "rollout_source",
+    "step_source",
+]
 
 LANES = 8  # one 512-bit register of doubles (two 256-bit ones)
 
@@ -91,6 +99,9 @@ _HEADER = """\
 # The model-independent C every rollout kernel includes: counter-based random
 # numbers, the normal quantile, the candidate and noise fills, the risks.
 RUNTIME = resources.files("rs3kit.compile").joinpath("runtime.h").read_text()
+# Inline vector sin and cos for double kernels (see trig.h for why).
+TRIG = resources.files("rs3kit.compile").joinpath("trig.h").read_text()
+_TRIG_CALLS = re.compile(r"\b(sin|cos)\(")
 
 
 def _vector_math(
@@ -99,6 +110,7 @@ def _vector_math(
     *,
     runtime: bool = False,
     precision: Precision = PRECISIONS["float64"],
+    trig: bool = False,
 ) -> str:
     """Declarations of the math functions the kernel calls.
 
@@ -118,6 +130,9 @@ def _vector_math(
         ``log``).
     precision : Precision, default float64
         The type of the functions (``sinf`` for float).
+    trig : bool, default False
+        ``sin`` and ``cos`` are the inline ``rs3_sin``/``rs3_cos`` (not
+        declared).
 
     Returns
     -------
@@ -127,6 +142,8 @@ def _vector_math(
     used = set().union(*(program.uses() for program in programs)) & set(VECTOR_MATH)
     if runtime:
         used.add("log")
+    if trig:
+        used -= {"sin", "cos"}
     lines = []
     real, suffix = precision.ctype, precision.suffix
     for name in sorted(used):
@@ -143,6 +160,7 @@ def _statements(
     hoisted: Sequence[bool],
     prefix: str,
     precision: Precision = PRECISIONS["float64"],
+    trig: bool = False,
 ) -> tuple[list[str], Callable[[int], str]]:
     """C statements computing a program's nodes inside a lane loop.
 
@@ -160,6 +178,9 @@ def _statements(
         The name prefix of this program's locals.
     precision : Precision, default float64
         The type the statements compute in.
+    trig : bool, default False
+        Call the inline ``rs3_sin``/``rs3_cos`` of ``trig.h`` for ``sin`` and
+        ``cos`` (float64 only).
 
     Returns
     -------
@@ -184,7 +205,10 @@ def _statements(
     for k, node in enumerate(program.nodes):
         if skip[k] or node.op in (ca.OP_CONST, ca.OP_INPUT):
             continue
-        expression = precision.expression(OPS[node.op].c).format(*(ref(a) for a in node.args))
+        template = precision.expression(OPS[node.op].c)
+        if trig:
+            template = _TRIG_CALLS.sub(lambda match: f"rs3_{match.group(1)}(", template)
+        expression = template.format(*(ref(a) for a in node.args))
         target = f"H[{slots[k]}][l]" if hoisted[k] else f"const {precision.ctype} {prefix}{k}"
         lines.append(f"{target} = {expression};")
     return lines, ref
@@ -195,7 +219,12 @@ def _indent(lines: Sequence[str], depth: int) -> str:
 
 
 def rollout_source(
-    stage: Program, terminal: Program, *, vector_math: bool, dtype: str = "float64"
+    stage: Program,
+    terminal: Program,
+    *,
+    vector_math: bool,
+    dtype: str = "float64",
+    inline_trig: bool = False,
 ) -> str:
     """The C source of the rollout kernel ``rs3_rollout``.
 
@@ -212,6 +241,9 @@ def rollout_source(
         blocks of 16 (the same 512 bits). A float64 kernel also holds the
         runtime and ``rs3_iteration``/``rs3_evaluate`` (the controller's
         in-kernel iteration, see :mod:`rs3kit.compile.iteration`).
+    inline_trig : bool, default False
+        Compute ``sin`` and ``cos`` with the inline functions of ``trig.h``
+        (float64; not for strict builds, which must round like numpy).
 
     Returns
     -------
@@ -225,6 +257,7 @@ def rollout_source(
     """
     precision = PRECISIONS[dtype]
     real = precision.ctype
+    trig = inline_trig and dtype == "float64"
     nx, block, nu, n_params = stage.input_sizes
     n_p = max(n_params, 1)
     constant = stage.constant_in_loop((0, 1, 2))
@@ -241,8 +274,9 @@ def rollout_source(
             f"P[{entry}][l]",
         )[index]
 
-    pre, _ = _statements(stage, stage_load, [not h for h in hoisted], hoisted, "s", precision)
-    body, ref = _statements(stage, stage_load, hoisted, hoisted, "s", precision)
+    skip = [not h for h in hoisted]
+    pre, _ = _statements(stage, stage_load, skip, hoisted, "s", precision, trig)
+    body, ref = _statements(stage, stage_load, hoisted, hoisted, "s", precision, trig)
     x_next, running, applied = stage.outputs
     # Every output is read before the state is overwritten: an output node may
     # be a state input itself (a cost l = x[k]).
@@ -257,7 +291,7 @@ def rollout_source(
         return (f"X[{entry}][l]", f"P[{entry}][l]")[index]
 
     final, final_ref = _statements(
-        terminal, terminal_load, no_hoist, no_hoist, "g", precision
+        terminal, terminal_load, no_hoist, no_hoist, "g", precision, trig
     )
     final.append(f"C[l] += {final_ref(terminal.outputs[0][0])};")
     # A trajectory that left the floats diverged, whatever its (capped) cost.
@@ -269,9 +303,10 @@ def rollout_source(
     # gathers of a 16-lane block vectorise (the caller checks the range).
     index = "long" if double else "int"
     declarations = _vector_math(
-        [stage, terminal], vector_math, runtime=double, precision=precision
+        [stage, terminal], vector_math, runtime=double, precision=precision, trig=trig
     )
     source = f"""{_HEADER}{declarations}
+{TRIG if trig else ""}
 {runtime}
 #define L {precision.lanes}
 

@@ -586,7 +586,9 @@ def compile_rollout(
 
     def build() -> ctypes.CDLL:
         vector = not strict and vector_math_available()
-        source = rollout_source(stage, terminal, vector_math=vector, dtype=dtype)
+        source = rollout_source(
+            stage, terminal, vector_math=vector, dtype=dtype, inline_trig=not strict
+        )
         return load_library(source, strict=strict)
 
     name, library = _resolve_backend(backend, build)
