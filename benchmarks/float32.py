@@ -23,22 +23,15 @@ import time
 from dataclasses import replace
 
 import numpy as np
+from rollouts import SYSTEMS as ROLLOUT_SYSTEMS
 
 from rs3kit.compile import compile_rollout
-from rs3kit.costs import QuadraticCost
 from rs3kit.experiments import cartpole_setup, make_controller, pendulum_setup, run_episode
 from rs3kit.mpc import RS3Controller
-from rs3kit.systems import CartPole, Pendulum
 
+# The RK4 pendulum and cart-pole of benchmarks/rollouts.py: (model, cost).
 KERNELS = {
-    "pendulum": (
-        Pendulum(integrator="rk4"),
-        QuadraticCost([3.0, 0.01], [0.01], [0.0, 0.0], angles=(0,)),
-    ),
-    "cartpole": (
-        CartPole(integrator="rk4"),
-        QuadraticCost([0.01, 0.1, 1.0, 0.1], [0.001], [0.0] * 4, angles=(2,)),
-    ),
+    name: (ROLLOUT_SYSTEMS[name][0], ROLLOUT_SYSTEMS[name][2]) for name in ("pendulum", "cartpole")
 }
 
 

@@ -29,28 +29,15 @@ from collections import Counter
 
 import casadi as ca
 import numpy as np
+from rollouts import SYSTEMS as ROLLOUT_SYSTEMS
 
 from rs3kit.compile import compile_rollout
 from rs3kit.compile.build import load_library, vector_math_available
 from rs3kit.compile.codegen import TRIG
 from rs3kit.compile.graph import rollout_programs
-from rs3kit.costs import QuadraticCost
-from rs3kit.systems import CartPole, Pendulum, Quadcopter
 
-SYSTEMS = {
-    "pendulum": (
-        Pendulum(integrator="rk4"),
-        QuadraticCost([3.0, 0.01], [0.01], [0.0, 0.0], angles=(0,)),
-    ),
-    "cartpole": (
-        CartPole(integrator="rk4"),
-        QuadraticCost([0.01, 0.1, 1.0, 0.1], [0.001], [0.0] * 4, angles=(2,)),
-    ),
-    "quadcopter": (
-        Quadcopter(),
-        QuadraticCost(np.ones(12), 0.01 * np.ones(4), [2, 2, 2] + [0.0] * 9, angles=(3, 4, 5)),
-    ),
-}
+# The RK4 systems of benchmarks/rollouts.py: (model, cost).
+SYSTEMS = {name: (model, cost) for name, (model, _, cost) in ROLLOUT_SYSTEMS.items()}
 
 # Operation kinds: the C expression of one operation on x (and a constant c).
 KINDS = {

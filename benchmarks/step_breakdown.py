@@ -49,9 +49,10 @@ TOTALS: dict[str, float] = defaultdict(float)
 
 
 @contextmanager
-def timed(owner: type, name: str, part: str) -> Iterator[None]:
-    """Accumulate the time of ``owner.name`` calls into ``TOTALS[part]``."""
-    original = owner.__dict__[name]
+def timed(owner: object, name: str, part: str) -> Iterator[None]:
+    """Accumulate the time of calls of ``owner.name`` (a method, or a C function
+    held by an instance) into ``TOTALS[part]``."""
+    original = getattr(owner, name)
 
     def wrapper(*args: object, **kwargs: object) -> object:
         start = time.perf_counter()
@@ -77,34 +78,15 @@ def warm_steps(controller: RS3Controller, state: np.ndarray, steps: int) -> floa
     return float(np.median(times))
 
 
-@contextmanager
-def timed_calls(owner: object, name: str, part: str) -> Iterator[None]:
-    """Accumulate the time of the instance attribute ``owner.name`` (a C function)."""
-    original = getattr(owner, name)
-
-    def wrapper(*args: object) -> object:
-        start = time.perf_counter()
-        try:
-            return original(*args)
-        finally:
-            TOTALS[part] += time.perf_counter() - start
-
-    setattr(owner, name, wrapper)
-    try:
-        yield
-    finally:
-        setattr(owner, name, original)
-
-
 def breakdown(controller: RS3Controller, state: np.ndarray, steps: int) -> dict[str, float]:
     """Seconds per step of each part, from ``steps`` timed steps."""
     TOTALS.clear()
     kernel = controller._kernel
     if kernel is not None:  # the C calls inside the iteration, apart from its Python
         with (
-            timed_calls(kernel, "_kernel", "C: iteration kernel"),
-            timed_calls(kernel, "_evaluate", "C: plan score"),
-            timed_calls(kernel, "_moments", "C: truncated moments"),
+            timed(kernel, "_kernel", "C: iteration kernel"),
+            timed(kernel, "_evaluate", "C: plan score"),
+            timed(kernel, "_moments", "C: truncated moments"),
         ):
             result = _parts(controller, state, steps)
         inside = sum(

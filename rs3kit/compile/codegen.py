@@ -2,12 +2,14 @@
 
 The kernels work on blocks of ``LANES`` samples in structure-of-arrays form:
 every program node is one statement inside a ``#pragma omp simd`` loop over
-the lanes, so GCC turns each operation into one vector instruction (and
-``sin``/``cos`` into calls to glibc's vector math library when it is
-available). The time loop and the cost sum run inside the kernel; nodes that
-depend only on the parameters are computed once per block, before the time
-loop; OpenMP spreads the blocks over the cores. ``N``, ``M`` and ``T`` are
-run-time arguments, so one build serves every batch size.
+the lanes, so GCC turns each operation into one vector instruction
+(``sin``/``cos`` are the inline functions of ``trig.h``, ``exp``/``log``
+calls to glibc's vector math library when it is available; strict builds
+call libm). The time loop and the cost sum run inside the kernel; nodes
+that depend only on the parameters are computed once per block, before the
+time loop; OpenMP spreads the blocks over the cores. ``N``, ``M`` and ``T``
+are run-time arguments, so one build serves every batch size. Kernels are
+float64 (8 lanes) or float32 (16 lanes), see :data:`PRECISIONS`.
 """
 
 from __future__ import annotations
@@ -179,8 +181,8 @@ def _statements(
     precision : Precision, default float64
         The type the statements compute in.
     trig : bool, default False
-        Call the inline ``rs3_sin``/``rs3_cos`` of ``trig.h`` for ``sin`` and
-        ``cos`` (float64 only).
+        Call the inline ``rs3_sin``/``rs3_cos`` of ``trig.h`` (``rs3_sinf``/
+        ``rs3_cosf`` in float) for ``sin`` and ``cos``.
 
     Returns
     -------
@@ -205,9 +207,10 @@ def _statements(
     for k, node in enumerate(program.nodes):
         if skip[k] or node.op in (ca.OP_CONST, ca.OP_INPUT):
             continue
-        template = precision.expression(OPS[node.op].c)
-        if trig:
-            template = _TRIG_CALLS.sub(lambda match: f"rs3_{match.group(1)}(", template)
+        template = OPS[node.op].c
+        if trig:  # before the type's renaming, which leaves rs3_sin alone
+            template = _TRIG_CALLS.sub(rf"rs3_\1{precision.suffix}(", template)
+        template = precision.expression(template)
         expression = template.format(*(ref(a) for a in node.args))
         target = f"H[{slots[k]}][l]" if hoisted[k] else f"const {precision.ctype} {prefix}{k}"
         lines.append(f"{target} = {expression};")
@@ -243,7 +246,7 @@ def rollout_source(
         in-kernel iteration, see :mod:`rs3kit.compile.iteration`).
     inline_trig : bool, default False
         Compute ``sin`` and ``cos`` with the inline functions of ``trig.h``
-        (float64; not for strict builds, which must round like numpy).
+        (not for strict builds, which must round like numpy).
 
     Returns
     -------
@@ -257,7 +260,7 @@ def rollout_source(
     """
     precision = PRECISIONS[dtype]
     real = precision.ctype
-    trig = inline_trig and dtype == "float64"
+    trig = inline_trig
     nx, block, nu, n_params = stage.input_sizes
     n_p = max(n_params, 1)
     constant = stage.constant_in_loop((0, 1, 2))

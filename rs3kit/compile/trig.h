@@ -8,7 +8,7 @@
  *
  * Cody-Waite reduction by pi/2 in three FMA steps, then fdlibm's kernel
  * polynomials on [-pi/4, pi/4]; within 1 ulp of glibc's sin and cos for
- * |x| <= 1e5 (tests/compile/test_rollout.py), NaN for inf and NaN. Not used by
+ * |x| <= 1e5 (tests/compile/test_trig.py), NaN for inf and NaN. Not used by
  * strict builds, which call libm to round exactly like numpy. */
 static inline double rs3_trig_poly_sin(double r, double z)
 {
@@ -55,4 +55,49 @@ static inline double rs3_cos(double x)
     const double k = (q + 1.0) - 4.0 * floor((q + 1.0) * 0.25);
     const double v = (k == 1.0 || k == 3.0) ? c : s;
     return k >= 2.0 ? -v : v;
+}
+
+/* The same in float, for the float32 kernels: the reduction with float pi/2
+ * in three parts, the polynomials truncated to what float resolves. */
+static inline float rs3_reducef(float x, float *k)
+{
+    const float q = floorf(x * 0.63661977236758134308f + 0.5f);
+    *k = q;
+    float r = fmaf(-q, 1.57079637050628662109375f, x);
+    r = fmaf(-q, -4.37113900018624283e-8f, r);
+    r = fmaf(-q, -1.7151245100059548e-15f, r);
+    return r;
+}
+static inline float rs3_trig_poly_sinf(float r, float z)
+{
+    return r + r * z * (-1.66666666666666324348e-01f
+                        + z * (8.33333333332248946124e-03f
+                               + z * (-1.98412698298579493134e-04f
+                                      + z * 2.75573137070700676789e-06f)));
+}
+static inline float rs3_trig_poly_cosf(float z)
+{
+    return 1.0f - 0.5f * z
+           + z * z * (4.16666666666666019037e-02f
+                      + z * (-1.38888888888741095749e-03f
+                             + z * (2.48015872894767294178e-05f
+                                    + z * -2.75573143513906633035e-07f)));
+}
+static inline float rs3_sinf(float x)
+{
+    float q;
+    const float r = rs3_reducef(x, &q), z = r * r;
+    const float s = rs3_trig_poly_sinf(r, z), c = rs3_trig_poly_cosf(z);
+    const float k = q - 4.0f * floorf(q * 0.25f);
+    const float v = (k == 1.0f || k == 3.0f) ? c : s;
+    return k >= 2.0f ? -v : v;
+}
+static inline float rs3_cosf(float x)
+{
+    float q;
+    const float r = rs3_reducef(x, &q), z = r * r;
+    const float s = rs3_trig_poly_sinf(r, z), c = rs3_trig_poly_cosf(z);
+    const float k = (q + 1.0f) - 4.0f * floorf((q + 1.0f) * 0.25f);
+    const float v = (k == 1.0f || k == 3.0f) ? c : s;
+    return k >= 2.0f ? -v : v;
 }
