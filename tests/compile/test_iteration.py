@@ -15,10 +15,13 @@ from scipy import special, stats
 
 from rs3kit.compile import KernelIteration, compile_rollout, kernel_iteration, normal_box
 from rs3kit.costs import QuadraticCost
+from rs3kit.exceptions import ShapeError
 from rs3kit.experiments import make_controller, pendulum_setup
+from rs3kit.mpc import RS3Controller
 from rs3kit.policies import OpenLoopPolicy
 from rs3kit.risk import CVaR, Entropic, Expectation, MeanVariance, VaR, WorstCase
 from rs3kit.sampling import AdaptiveGaussian, Gaussian, TruncatedGaussian
+from rs3kit.scenarios import GaussianNoiseScenarios
 from rs3kit.shape import Exponential, Sigmoid
 from rs3kit.systems import Pendulum
 
@@ -475,3 +478,34 @@ def test_kernel_and_numpy_sampling_draw_the_same_law(library) -> None:
         assert stats.ks_2samp(kernel[:, d], numpy[:, d]).pvalue > 1e-3
     error = np.abs(kernel.mean(axis=0) - distribution.mean)
     assert np.all(error < 5 * np.sqrt(distribution.truncated_variance / n))
+
+
+def test_the_kernel_path_checks_what_a_scenario_source_returns() -> None:
+    class Broken(GaussianNoiseScenarios):
+        def __init__(self, x0):
+            self.std = np.ones(1)
+            self.x0 = x0
+
+        def sample_initial(self, state, n_scenarios, *, rng):
+            params = np.tile(Pendulum().nominal_parameters, (n_scenarios, 1))
+            return self.x0[:n_scenarios], params, None
+
+    setup = pendulum_setup(1.0)
+    base = make_controller(setup)
+    for x0, error in (
+        (np.full((8, 2), np.nan), ValueError),
+        (np.zeros((8, 3)), ShapeError),
+    ):
+        controller = RS3Controller(
+            base.dynamics,
+            base.cost,
+            base.policy,
+            base._initial_distribution,
+            base.shape,
+            base.risk,
+            Broken(x0),
+            replace(setup.controller, first_iterations=2),
+        )
+        assert controller._kernel is not None
+        with pytest.raises(error, match="x0"):
+            controller.act(np.array(setup.x0))
