@@ -16,7 +16,6 @@ from rs3kit._validation import (
     check_positive_int,
 )
 from rs3kit.compile import KernelIteration, Rollout, compile_rollout, kernel_iteration
-from rs3kit.compile.rollout import scenario_inputs
 from rs3kit.costs.base import Cost
 from rs3kit.dynamics.base import Dynamics
 from rs3kit.exceptions import ShapeError
@@ -438,11 +437,6 @@ class RS3Controller:
 
         def draw(current: SamplingDistribution) -> tuple[FloatArray, FloatArray, FloatArray | None]:
             x0, params, weights = source.sample_initial(x, config.n_scenarios, rng=self._rng)
-            # The checks the rollout makes on the numpy path: shapes, finite values
-            # (weights are checked by the risk measure).
-            x0, params, _ = scenario_inputs(
-                self.dynamics, self.horizon, config.n_samples, x0, params, None
-            )
             result = kernel(
                 current,
                 config.n_samples,

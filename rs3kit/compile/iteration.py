@@ -35,6 +35,7 @@ from numpy.typing import NDArray
 
 from rs3kit._quantile import CUMULATIVE_WEIGHT_TOL, _rank
 from rs3kit.compile.rollout import CompiledRollout, _threads
+from rs3kit.exceptions import ShapeError
 from rs3kit.risk.base import RiskMeasure
 from rs3kit.risk.measures import CVaR, Expectation, VaR, WorstCase
 from rs3kit.sampling.base import SamplingDistribution
@@ -374,10 +375,9 @@ class KernelIteration:
             raise TypeError(message)
         m = x0.shape[0]
         work = self._workspace(n, m, distribution.dim)
+        self._set_scenarios(work, x0, params)
         for row, values in zip(work.box, box, strict=True):
             row[:] = values
-        work.x0[:] = x0
-        work.params[:] = params
         self._cache_moments(distribution, work)
         if include_mean:
             work.views["first"][:] = distribution.mean
@@ -456,8 +456,7 @@ class KernelIteration:
         m = x0.shape[0]
         work = self._workspace(n, m, dim)
         work.eta[:] = eta
-        work.x0[:] = x0
-        work.params[:] = params
+        self._set_scenarios(work, x0, params)
         noise_c = np.ascontiguousarray(noise, dtype=np.float64)
         code = self._risk_code if weights is None and m <= _KERNEL_RISK_MAX_SCENARIOS else 0
         address = work.address
@@ -480,6 +479,30 @@ class KernelIteration:
             address["risks"],
         )
         return self._finish(work, code, weights, overflowed).copy()
+
+    def _set_scenarios(self, work: _Workspace, x0: FloatArray, params: FloatArray) -> None:
+        """Copy the scenarios into the workspace, checking them as a rollout does.
+
+        Raises
+        ------
+        ShapeError
+            If ``x0`` is not ``(M, nx)`` or ``params`` not ``(M, n_params)``.
+        ValueError
+            If either holds NaN or inf.
+        """
+        expected = (work.x0.shape, work.params.shape)
+        if (np.shape(x0), np.shape(params)) != expected:
+            message = (
+                f"x0 and params must have shapes (M, nx) = {expected[0]} and (M, n_params) = "
+                f"{expected[1]}, got {np.shape(x0)} and {np.shape(params)}"
+            )
+            raise ShapeError(message)
+        work.x0[:] = x0
+        work.params[:] = params
+        # x0 and params are the tail of the inputs: one check covers both.
+        if not np.isfinite(work.inputs[-(work.x0.size + work.params.size) :]).all():
+            message = "x0 and params must be finite (the scenario source returned NaN or inf)"
+            raise ValueError(message)
 
     def _finish(
         self, work: _Workspace, code: int, weights: FloatArray | None, overflowed: int
