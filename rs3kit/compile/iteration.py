@@ -16,8 +16,11 @@ source, with the model-independent parts in ``runtime.h``):
 - each candidate's ``M`` costs are reduced to its risk in the kernel for the
   built-in measures (:class:`~rs3kit.risk.Expectation`,
   :class:`~rs3kit.risk.VaR`, :class:`~rs3kit.risk.CVaR`,
-  :class:`~rs3kit.risk.WorstCase`) under uniform scenario weights; any
-  other measure, or weighted scenarios, gets the costs reduced in numpy.
+  :class:`~rs3kit.risk.WorstCase`) under uniform scenario weights and up to
+  32 scenarios; any other measure, weighted or more scenarios, gets the
+  costs reduced in numpy;
+- an :class:`~rs3kit.shape.Exponential` shape weights the candidates in the
+  kernel too, and the truncated moments of the update come from its C code.
 
 The random streams differ from the numpy path's (``distribution.sample``
 and ``rng.standard_normal``) but have the same distribution (tested
@@ -51,8 +54,11 @@ FloatArray = NDArray[np.float64]
 # The kernel's risk codes (runtime.h). Exact types: a subclass may redefine
 # the measure, so it is reduced in numpy by its own _evaluate.
 _RISK_CODES: dict[type, int] = {Expectation: 1, VaR: 2, CVaR: 3, WorstCase: 4}
-# Rows longer than this are reduced in numpy (the kernel sorts on the stack).
-_KERNEL_RISK_MAX_SCENARIOS = 1024
+# Rows longer than this are reduced in numpy: the kernel sorts each row by
+# insertion, O(M^2), which loses to numpy's sort beyond a few dozen scenarios
+# (measured, N = 256: 25 us against 96 at M = 8, 376 against 224 at M = 64,
+# 49 ms against 2 ms at M = 1024).
+_KERNEL_RISK_MAX_SCENARIOS = 32
 
 
 @functools.cache

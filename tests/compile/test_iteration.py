@@ -509,3 +509,13 @@ def test_the_kernel_path_checks_what_a_scenario_source_returns() -> None:
         assert controller._kernel is not None
         with pytest.raises(error, match="x0"):
             controller.act(np.array(setup.x0))
+
+
+def test_many_scenarios_reduce_in_numpy(rollout) -> None:
+    # Beyond 32 scenarios the kernel's insertion sort loses to numpy's: numpy reduces.
+    x0, params, distribution = _iteration_inputs(n_scenarios=40)
+    iteration = kernel_iteration(rollout, distribution, CVaR(0.9), np.ones(1), per_candidate=False)
+    draw = iteration(
+        distribution, 16, x0, params, None, include_mean=False, rng=np.random.default_rng(4)
+    )
+    np.testing.assert_array_equal(draw.risks, CVaR(0.9)(draw.costs))
