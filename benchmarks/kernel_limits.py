@@ -15,7 +15,9 @@ script
    throughput, no loads, stores or loop overhead): the limit per sample-step
    on one core, and on two cores (half of it);
 4. times the real kernel at 4096 x 16 x 100 on two threads and prints its
-   ratio to the two-core limit.
+   ratio to the two-core limit, and the kernel built with one chain per lane
+   block instead of ``rs3kit.compile.codegen.CHAINS`` interleaved ones (the
+   gain of the interleaving, measured in this run).
 
 Run: ``python benchmarks/kernel_limits.py [--repeat R]``.
 """
@@ -31,7 +33,7 @@ import casadi as ca
 import numpy as np
 from rollouts import SYSTEMS as ROLLOUT_SYSTEMS
 
-from rs3kit.compile import compile_rollout
+from rs3kit.compile import codegen, compile_rollout
 from rs3kit.compile.build import load_library, vector_math_available
 from rs3kit.compile.codegen import TRIG
 from rs3kit.compile.graph import rollout_programs
@@ -46,8 +48,8 @@ KINDS = {
     "div": "c / (x + 1.5)",
     "sqrt": "sqrt(x + 1.0)",
     "floor": "floor(x * 3.0)",
-    "sin": "rs3_sin(x)",
-    "cos": "rs3_cos(x)",
+    "sin": "rs3_lone_sin(x)",  # an angle of which only the sine is used
+    "cos": "rs3_lone_cos(x)",
     "sin+cos": "rs3_sin(x) + rs3_cos(x)",  # one angle's pair shares its reduction
     "exp": "exp(-x)",
 }
@@ -151,11 +153,23 @@ def operation_counts(name: str) -> Counter[str]:
     return +counts
 
 
-def kernel_time(name: str, repeat: int, threads: int = 2) -> float:
-    """Nanoseconds per sample-step of the fused kernel at 4096 x 16 x 100."""
+def kernel_times(name: str, repeat: int, threads: int = 2) -> dict[int, float]:
+    """Nanoseconds per sample-step of the fused kernel at 4096 x 16 x 100.
+
+    By chains per lane block: ``codegen.CHAINS`` and one, timed in turns.
+    """
     model, cost = SYSTEMS[name]
     n, m, horizon = 4096, 16, 100
-    rollout = compile_rollout(model, cost, horizon, backend="c", num_threads=threads)
+    rollouts = {}
+    default = codegen.CHAINS
+    try:
+        for chains in (default, 1):
+            codegen.CHAINS = chains
+            rollouts[chains] = compile_rollout(
+                model, cost, horizon, backend="c", num_threads=threads
+            )
+    finally:
+        codegen.CHAINS = default
     rng = np.random.default_rng(0)
     x0 = 0.1 * rng.normal(size=(m, model.nx))
     span = np.where(np.isfinite(model.control_upper), model.control_upper, 1.0)
@@ -163,13 +177,15 @@ def kernel_time(name: str, repeat: int, threads: int = 2) -> float:
     if name == "quadcopter":
         controls = np.tile([[9.81 * 1.0, 0.0, 0.0, 0.0]], (n, horizon, 1)) * 0.5
     noise = 0.1 * rng.normal(size=(m, horizon, model.nu))
-    rollout(x0, None, controls, noise)
-    best = np.inf
-    for _ in range(repeat):
-        start = time.perf_counter()
+    best = dict.fromkeys(rollouts, np.inf)
+    for rollout in rollouts.values():
         rollout(x0, None, controls, noise)
-        best = min(best, time.perf_counter() - start)
-    return best / (n * m * horizon) * 1e9
+    for _ in range(repeat):
+        for chains, rollout in rollouts.items():
+            start = time.perf_counter()
+            rollout(x0, None, controls, noise)
+            best[chains] = min(best[chains], time.perf_counter() - start)
+    return {chains: seconds / (n * m * horizon) * 1e9 for chains, seconds in best.items()}
 
 
 def main() -> None:
@@ -183,19 +199,21 @@ def main() -> None:
     print()
     print(
         f"{'system':<12}{'ops per step':>40}{'limit 1 core':>14}{'limit 2 cores':>15}"
-        f"{'kernel 2 thr':>14}{'kernel/limit':>14}"
+        f"{'kernel 2 thr':>14}{'kernel/limit':>14}{'1 chain':>11}{'gain':>7}"
     )
     for name in SYSTEMS:
         counts = operation_counts(name)
         unknown = counts.pop("other", 0)
         limit = sum(costs[kind] * count for kind, count in counts.items())
-        measured = kernel_time(name, args.repeat)
+        times = kernel_times(name, args.repeat)
+        measured, single = times[codegen.CHAINS], times[1]
         summary = ", ".join(f"{count} {kind.split('/')[0]}" for kind, count in counts.most_common())
         if unknown:
             summary += f", {unknown} other (not counted)"
         print(
             f"{name:<12}{summary:>40}{limit:12.2f} ns{limit / 2:13.2f} ns"
             f"{measured:12.2f} ns{measured / (limit / 2):13.2f}x"
+            f"{single:8.2f} ns{single / measured:6.2f}x"
         )
     print("(ns per sample-step at 4096 x 16 x 100, float64; the limit assumes perfect overlap)")
 

@@ -34,7 +34,9 @@ __all__ = [
 # -fno-math-errno and -fno-trapping-math let GCC vectorise sqrt, floor and
 # friends; neither changes a computed value. Without the sin and cos builtins
 # (double and float) GCC does not fuse them into a scalar sincos or sincosf
-# (the kernels declare them const instead). 512-bit vectors hold one lane block of doubles.
+# (the kernels declare them const instead). On AVX-512 machines GCC would
+# otherwise prefer 256-bit vectors; the kernels' lane blocks are sized to the
+# full registers (RS3_VECTOR_BYTES in the generated C).
 _BASE_FLAGS = (
     "-O3",
     "-march=native",

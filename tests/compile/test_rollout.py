@@ -417,3 +417,36 @@ def test_float32_thread_counts_give_bit_identical_costs() -> None:
         for threads in (1, 2)
     ]
     np.testing.assert_array_equal(costs[0], costs[1])
+
+
+def test_interleave_renames_locals_and_offsets_the_lanes() -> None:
+    from rs3kit.compile.codegen import _interleave
+
+    lines = ["const double s1 = X[0][l] * s10;", "const double s10 = H[0][l];", "C[l] += s1;"]
+    assert _interleave(lines, 1) == lines
+    assert _interleave(lines, 2) == [
+        "const double s1 = X[0][l] * s10;",
+        "const double s1_1 = X[0][l + 1 * W] * s10_1;",
+        "const double s10 = H[0][l];",
+        "const double s10_1 = H[0][l + 1 * W];",
+        "C[l] += s1;",
+        "C[l + 1 * W] += s1_1;",
+    ]
+
+
+@pytest.mark.parametrize(("name", "chains"), [("pendulum", 2), ("cartpole", 2), ("quadcopter", 1)])
+def test_short_time_steps_interleave_two_chains(monkeypatch, name: str, chains: int) -> None:
+    from rs3kit.compile import codegen
+    from rs3kit.compile.graph import rollout_programs
+
+    model, cost = CASES[name]
+    stage, terminal = rollout_programs(model, cost, None)
+    source = codegen.rollout_source(stage, terminal, vector_math=True, inline_trig=True)
+    assert f"#define L ({chains} * W)" in source
+    # One chain computes the same costs, up to the contraction of a*b+c into
+    # FMAs, which GCC may choose differently for the two codes.
+    x0, params, controls, noise = _inputs(model, np.random.default_rng(4), n=9, m=5)
+    interleaved = compile_rollout(model, cost, 12, backend="c")(x0, params, controls, noise)
+    monkeypatch.setattr(codegen, "CHAINS", 1)
+    single = compile_rollout(model, cost, 12, backend="c")(x0, params, controls, noise)
+    np.testing.assert_allclose(single, interleaved, rtol=1e-13)
