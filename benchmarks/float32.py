@@ -1,8 +1,9 @@
 """float32 rollout kernels: their speed against float64, and what they do to Table 1.
 
 1. Speed: the fused RK4 kernels of the pendulum and the cart-pole at
-   4096 x 16 x 100 on two threads, float64 (8 lanes) against float32 (16
-   lanes, float libmvec), timed side by side in this run; the ratio.
+   4096 x 16 x 100 on two threads, float64 against float32 (twice the
+   lanes per vector register, the float inline ``sin``/``cos``), timed side
+   by side in this run; the ratio.
 2. Accuracy: the Table 1 settings (pendulum s = 0.3, 1, 2, 3; cart-pole
    s = 0.3, 1, 2) on the same seeds, each episode run by the same controller
    once with a float64 and once with a float32 rollout (numpy sampling for

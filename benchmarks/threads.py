@@ -66,10 +66,12 @@ def main() -> None:
             model.control_lower, model.control_upper, size=(n, horizon, model.nu)
         )
         noise = 0.5 * rng.normal(size=(m, horizon, model.nu))
-        times = {}
-        for threads in (1, 2):
-            rollout = compile_rollout(model, cost, horizon, num_threads=threads)
-            times[threads] = best(lambda rollout=rollout: rollout(x0, None, controls, noise), 5)
+        rollouts = {t: compile_rollout(model, cost, horizon, num_threads=t) for t in (1, 2)}
+        times = dict.fromkeys(rollouts, np.inf)
+        for _ in range(9):  # interleaved, so that drift of the machine hits both alike
+            for threads, rollout in rollouts.items():
+                run = lambda rollout=rollout: rollout(x0, None, controls, noise)  # noqa: E731
+                times[threads] = min(times[threads], best(run, 1))
         print(f"{name:<11}{times[1] * 1e3:13.1f}{times[2] * 1e3:14.1f}{times[1] / times[2]:9.2f}x")
     busy = subprocess.Popen([sys.executable, "-c", "while True: pass"])
     try:

@@ -512,9 +512,10 @@ def compile_rollout(
         Build the stepped rollout even when everything is symbolic (the same
         costs as the fused kernel, to rounding).
     dtype : {"float64", "float32"}, default "float64"
-        What the fused C kernel computes in. ``"float32"`` works on blocks of
-        16 samples (one 512-bit register, two 256-bit ones) with the float
-        versions of the math functions: about twice the throughput, at a
+        What the fused C kernel computes in. ``"float32"`` holds twice as
+        many samples per vector register (16 with AVX-512, 8 with AVX2) and
+        uses the float versions of the math functions: about twice the
+        throughput, at a
         relative error near ``1e-6`` per step in the costs (see the guide's
         accuracy study). It needs the C backend (``backend="numpy"`` is an
         error; ``"auto"`` without a compiler falls back to the float64 numpy
