@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 __all__ = [
+    "CacheWarning",
     "CompilationError",
     "DegeneracyWarning",
     "FallbackWarning",
@@ -45,6 +46,17 @@ class FallbackWarning(UserWarning):
     Issued once per process when ``backend="auto"`` cannot build the compiled
     kernel. The numpy backend evaluates the same instruction list and agrees
     with the compiled kernel to ``rtol=1e-9``.
+    """
+
+
+class CacheWarning(UserWarning):
+    """The kernel cache was not used as it stood.
+
+    Issued when the cache folder is unsafe (owned by another user, or
+    writable by the group or others) or unusable, so kernels are built in a
+    private folder of this process instead, and when a cached kernel fails
+    its content check (changed, truncated, replaced) or its load and is
+    rebuilt. See the guide's "The kernel cache" for the security model.
     """
 
 

@@ -3,9 +3,23 @@
 Libraries live in ``$RS3KIT_CACHE_DIR`` (default ``~/.cache/rs3kit`` or
 ``$XDG_CACHE_HOME/rs3kit``), named by a hash of the source, the compiler's
 version, the flags and the CPU (``-march=native`` builds for the machine that
-compiles). A build is written under a temporary name and renamed into place,
-so concurrent processes never see a partial file. ``RS3KIT_CC`` (or ``CC``)
-selects the compiler; ``gcc`` by default.
+compiles). ``RS3KIT_CC`` (or ``CC``) selects the compiler; ``gcc`` by default.
+
+Loading a shared library runs its code, so the cache is guarded:
+
+- the folder is created ``0700``; one that belongs to another user or that
+  the group or others may write is refused with a :class:`CacheWarning`,
+  and the process builds its kernels in a private temporary folder instead;
+- a kernel is written ``0600`` under a temporary name and renamed into
+  place, so no process ever sees a partial file, and concurrent builds of
+  one kernel end with one good kernel;
+- the SHA-256 of each kernel is recorded beside it when it is built
+  (``kernel-KEY.sha256``, holding the key and the digest) and checked before
+  every load: a changed, truncated or swapped file, or one that fails to
+  load, is rebuilt once with a :class:`CacheWarning` (a kernel without a
+  record, from an earlier rs3kit, is rebuilt silently); if that fails too,
+  :class:`BuildFailure` is raised, which ``backend="auto"`` turns into the
+  numpy backend.
 """
 
 from __future__ import annotations
@@ -16,11 +30,13 @@ import hashlib
 import os
 import platform
 import shutil
+import stat
 import subprocess
 import tempfile
+import warnings
 from pathlib import Path
 
-from rs3kit.exceptions import CompilationError
+from rs3kit.exceptions import CacheWarning, CompilationError
 
 __all__ = [
     "BuildFailure",
@@ -64,13 +80,20 @@ class BuildFailure(CompilationError):  # noqa: N818 (it is an error)
 
 
 def cache_dir() -> Path:
-    """The per-user directory of compiled kernels (created if missing).
+    """The per-user folder of compiled kernels (created ``0700`` if missing).
 
     Returns
     -------
     pathlib.Path
         ``$RS3KIT_CACHE_DIR``, else ``$XDG_CACHE_HOME/rs3kit``, else
-        ``~/.cache/rs3kit``.
+        ``~/.cache/rs3kit``; or, when that folder is unsafe or unusable, a
+        private temporary folder of this process (with a
+        :class:`~rs3kit.exceptions.CacheWarning`, once per folder and reason).
+
+    Raises
+    ------
+    BuildFailure
+        If no usable folder can be made at all.
     """
     root = os.environ.get("RS3KIT_CACHE_DIR")
     if root:
@@ -78,8 +101,50 @@ def cache_dir() -> Path:
     else:
         base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
         path = Path(base) / "rs3kit"
-    path.mkdir(parents=True, exist_ok=True)
-    return path
+    problem = _unsafe(path)
+    if problem is None:
+        return path
+    if (path, problem) not in _WARNED:
+        _WARNED.add((path, problem))
+        message = (
+            f"kernel cache refused: {problem}; this process builds its kernels in a private "
+            "folder instead (set RS3KIT_CACHE_DIR to a folder only you can write)"
+        )
+        warnings.warn(message, CacheWarning, stacklevel=2)
+    return _private_dir()
+
+
+_WARNED: set[tuple[Path, str]] = set()
+
+
+def _unsafe(path: Path) -> str | None:
+    """Why ``path`` cannot hold kernels (``None``: it can), creating it ``0700``."""
+    try:
+        path.mkdir(mode=0o700, parents=True, exist_ok=True)
+        info = path.stat()
+    except FileExistsError:
+        return f"{path} is not a folder"
+    except OSError as error:
+        return f"cannot create {path} ({error.strerror or error})"
+    if not stat.S_ISDIR(info.st_mode):
+        return f"{path} is not a folder"
+    if hasattr(os, "getuid") and info.st_uid != os.getuid():
+        return f"{path} belongs to another user (uid {info.st_uid})"
+    if info.st_mode & 0o022:
+        return f"{path} is writable by its group or others (mode {stat.S_IMODE(info.st_mode):o})"
+    if not os.access(path, os.W_OK | os.X_OK):
+        return f"{path} is not writable"
+    return None
+
+
+@functools.cache
+def _private_dir() -> Path:
+    """A folder of this process only (``0700``, removed by the OS's cleaning)."""
+    try:
+        return Path(tempfile.mkdtemp(prefix="rs3kit-kernels-"))
+    except OSError as error:
+        message = f"no usable kernel cache: cannot make a private folder ({error})"
+        raise BuildFailure(message) from error
 
 
 @functools.cache
@@ -128,8 +193,13 @@ def _cpu() -> str:
     return platform.machine() + "|" + platform.processor() + "|" + "|".join(lines)
 
 
-def _compile(source: str, flags: tuple[str, ...], libraries: tuple[str, ...], target: Path) -> None:
+def _compile(
+    source: str, flags: tuple[str, ...], libraries: tuple[str, ...], target: Path, key: str
+) -> None:
     """Compile ``source`` into the shared library ``target``, atomically.
+
+    The library is written ``0600`` under a temporary name and renamed into
+    place; then its key and SHA-256 are recorded beside it.
 
     Parameters
     ----------
@@ -141,6 +211,8 @@ def _compile(source: str, flags: tuple[str, ...], libraries: tuple[str, ...], ta
         Libraries to link (``"m"`` for ``-lm``).
     target : pathlib.Path
         The library to write.
+    key : str
+        The cache key of the build (recorded with the digest).
 
     Raises
     ------
@@ -166,11 +238,48 @@ def _compile(source: str, flags: tuple[str, ...], libraries: tuple[str, ...], ta
             message = f"the C compiler failed ({' '.join(command)}):\n{done.stderr}"
             raise BuildFailure(message)
         try:
+            os.chmod(partial, 0o600)
+            digest = _digest(partial)
             os.replace(partial, target)
+            _write_private(_record(target), f"{key} {digest}\n".encode())
         except OSError as error:
             partial.unlink(missing_ok=True)
             message = f"cannot write the kernel to {target}: {error}"
             raise BuildFailure(message) from error
+
+
+def _digest(path: Path) -> str:
+    """The SHA-256 of a file's bytes, in hex."""
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _record(target: Path) -> Path:
+    """Where the key and digest of the kernel ``target`` are recorded."""
+    return target.with_suffix(".sha256")
+
+
+def _write_private(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` atomically, readable by the owner only."""
+    partial = path.with_name(f".{path.name}.{os.getpid()}.{os.urandom(4).hex()}.tmp")
+    descriptor = os.open(partial, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+    try:
+        with os.fdopen(descriptor, "wb") as handle:
+            handle.write(data)
+        os.replace(partial, path)
+    finally:
+        partial.unlink(missing_ok=True)
+
+
+def _check(target: Path, key: str) -> str | None:
+    """Why the cached kernel ``target`` may not be loaded (``None``: it may)."""
+    try:
+        recorded = _record(target).read_text().split()
+        digest = _digest(target)
+    except OSError as error:
+        return f"cannot read it or its record ({error.strerror or error})"
+    if recorded != [key, digest]:
+        return "its content does not match the digest recorded when it was built"
+    return None
 
 
 @functools.cache
@@ -195,11 +304,11 @@ def vector_math_available() -> bool:
         if marker.with_suffix(f".{answer}").exists():
             return answer
     try:
-        _compile(probe, _BASE_FLAGS, ("mvec", "m"), cache_dir() / f"probe-{key}.so")
+        _compile(probe, _BASE_FLAGS, ("mvec", "m"), cache_dir() / f"probe-{key}.so", key)
         answer = True
     except (CompilationError, OSError):
         answer = False
-    marker.with_suffix(f".{answer}").touch()
+    marker.with_suffix(f".{answer}").touch(mode=0o600)
     return answer
 
 
@@ -223,8 +332,9 @@ def load_library(source: str, *, strict: bool) -> ctypes.CDLL:
     ------
     CompilerUnavailable
         If no compiler runs.
-    CompilationError
-        If the source does not compile.
+    BuildFailure
+        If the source does not compile, or the kernel cannot be written,
+        checked or loaded even after one rebuild.
     """
     path, version = compiler()
     flags = _BASE_FLAGS + (_STRICT_FLAGS if strict else ())
@@ -235,13 +345,41 @@ def load_library(source: str, *, strict: bool) -> ctypes.CDLL:
     target = cache_dir() / f"kernel-{key}.so"
     if target in _LOADED:
         return _LOADED[target]
-    if not target.exists():
-        _compile(source, flags, libraries, target)
     # Threads that wait for work sleep instead of spinning: a spinning OpenMP
     # worker steals the core a descheduled sibling (or another job) needs.
     # libgomp reads this when it is first loaded, with the first kernel; a
     # value the user set is kept.
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
-    library = ctypes.CDLL(str(target))
+
+    def build() -> None:
+        _compile(source, flags, libraries, target, key)
+        problem = _check(target, key)
+        if problem is not None:
+            message = f"the kernel {target.name} just built fails its check: {problem}"
+            raise BuildFailure(message)
+
+    if not (target.exists() and _record(target).exists()):
+        build()  # new, or left by an rs3kit that kept no record
+    else:
+        problem = _check(target, key)
+        if problem is not None:
+            _rebuilding(target, problem)
+            build()
+    try:
+        library = ctypes.CDLL(str(target))
+    except OSError as error:
+        _rebuilding(target, f"it does not load ({error})")
+        build()
+        try:
+            library = ctypes.CDLL(str(target))
+        except OSError as again:
+            message = f"cannot load the kernel {target}: {again}"
+            raise BuildFailure(message) from again
     _LOADED[target] = library
     return library
+
+
+def _rebuilding(target: Path, problem: str) -> None:
+    """Warn that the cached kernel ``target`` is rebuilt, and why."""
+    message = f"the cached kernel {target} is rebuilt: {problem}"
+    warnings.warn(message, CacheWarning, stacklevel=4)
