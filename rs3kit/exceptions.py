@@ -9,6 +9,7 @@ __all__ = [
     "FallbackWarning",
     "ShapeError",
     "StepSizeWarning",
+    "StoreWarning",
 ]
 
 
@@ -67,4 +68,14 @@ class DegeneracyWarning(UserWarning):
     prior) or when a measurement lies so far outside the particle cloud that
     every weight would underflow (the update continues in log space). Either
     way the belief stays finite; the filter may have lost track of the state.
+    """
+
+
+class StoreWarning(UserWarning):
+    """A stored sweep record could not be used.
+
+    Issued by :meth:`rs3kit.experiments.ResultStore.done_keys` for a record
+    in ``done/`` that does not parse or does not match its task (truncated,
+    foreign, or written by another rs3kit version): the file is moved to
+    ``quarantine/`` and its task runs again.
     """

@@ -116,7 +116,9 @@ def write_report(directory: str | Path) -> Path:
     Raises
     ------
     FileNotFoundError
-        If the directory holds no stored results.
+        If the directory holds no usable stored results. Records that do not
+        parse or do not match their task are skipped and counted in the
+        report (and left where they are).
     """
     from rs3kit.plotting import plot_cost_histogram
 
@@ -134,10 +136,12 @@ def write_report(directory: str | Path) -> Path:
         if paper is not None:
             table_rows.append(Table1Row(system, noise, "RS3 (paper)", *paper, 0))
     costs = _costs(store)
+    skipped = store.unusable()
     lines = [
         "# Sweep report",
         "",
-        f"{len(store.results())} stored episodes, {len(store.failures())} failed tasks.",
+        f"{len(store.results())} stored episodes, {len(store.failures())} failed tasks"
+        + (f", {len(skipped)} unusable records skipped." if skipped else "."),
         "Built only from the stored per-episode results in `done/`.",
         "",
         "| system | noise | method | episodes | mean [90 % CI] | VaR 0.9 | CVaR 0.9 [90 % CI] |",

@@ -8,15 +8,20 @@ same whatever runs them: this process, a process pool, or a Dask cluster
 at once to a :class:`ResultStore` (one small JSON file per task, atomically);
 running the same sweep again skips what is stored, so an interrupted sweep
 resumes. A failing task is retried a bounded number of times, then recorded
-with its error; it never stops the others.
+with its error; it never stops the others. A stored record that does not
+parse or does not match its task (a truncated file, a foreign or
+wrong-version record) is moved to ``quarantine/`` with a
+:class:`~rs3kit.exceptions.StoreWarning` and its task runs again.
 """
 
 from __future__ import annotations
 
 import json
+import math
 import os
 import time
 import traceback
+import warnings
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
@@ -28,6 +33,8 @@ from typing import Any
 
 import numpy as np
 
+from rs3kit._validation import check_positive_int, check_real
+from rs3kit.exceptions import StoreWarning
 from rs3kit.experiments.comparison import (
     cartpole_setup,
     make_controller,
@@ -39,6 +46,7 @@ from rs3kit.risk import CVaR, Expectation
 
 __all__ = [
     "METHODS",
+    "SYSTEMS",
     "EpisodeTask",
     "ResultStore",
     "SweepSummary",
@@ -51,6 +59,9 @@ __all__ = [
 
 METHODS: tuple[str, ...] = ("RS3", "RS3 feedback", "MPPI")
 """The methods of the Table 1 sweep."""
+
+SYSTEMS: tuple[str, ...] = ("pendulum", "cartpole")
+"""The systems of the Table 1 sweep."""
 
 
 @dataclass(frozen=True)
@@ -73,6 +84,26 @@ class EpisodeTask:
     noise: float
     method: str
     seed: int
+
+    def __post_init__(self) -> None:
+        """Check the fields.
+
+        Raises
+        ------
+        ValueError
+            If ``system`` or ``method`` is unknown, ``noise`` is negative or
+            not finite, or ``seed`` is negative.
+        TypeError
+            If a field has the wrong type.
+        """
+        if self.system not in SYSTEMS:
+            message = f"system must be one of {SYSTEMS}, got {self.system!r}"
+            raise ValueError(message)
+        if self.method not in METHODS:
+            message = f"method must be one of {METHODS}, got {self.method!r}"
+            raise ValueError(message)
+        object.__setattr__(self, "noise", check_real(self.noise, "noise", low=0.0))
+        object.__setattr__(self, "seed", check_positive_int(self.seed, "seed", minimum=0))
 
     @property
     def key(self) -> str:
@@ -105,7 +136,15 @@ def table1_tasks(
     -------
     list of EpisodeTask
         In a fixed order.
+
+    Raises
+    ------
+    ValueError
+        If ``episodes < 1`` or ``seed < 0``, or a setting is not a known
+        system with a non-negative noise.
     """
+    episodes = check_positive_int(episodes, "episodes")
+    seed = check_positive_int(seed, "seed", minimum=0)
     return [
         EpisodeTask(system, float(noise), method, seed + e)
         for system, noise in settings
@@ -139,9 +178,6 @@ def run_task(task: EpisodeTask) -> dict[str, Any]:
     os.environ["RS3KIT_NUM_THREADS"] = "1"
     start = time.perf_counter()
     base = pendulum_setup(task.noise) if task.system == "pendulum" else cartpole_setup(task.noise)
-    if task.method not in METHODS:
-        message = f"unknown method {task.method!r}: choose one of {METHODS}"
-        raise ValueError(message)
     setup = feedback_setup(base) if task.method == "RS3 feedback" else base
     key = (task.system, task.noise, task.method)
     if key not in _CONTROLLERS:
@@ -161,9 +197,15 @@ def run_task(task: EpisodeTask) -> dict[str, Any]:
 class ResultStore:
     """Per-task results on disk: ``done/<key>.json`` and ``failed/<key>.json``.
 
-    Each file is written atomically (a temporary file, then a rename), so a
-    killed sweep leaves only whole results. Every record carries the package
-    version and the sweep's config.
+    Each file is written atomically (a temporary file, flushed to disk, then
+    a rename), so a killed sweep leaves only whole results and temporary
+    files, which the store ignores. Every record carries the package version
+    and the sweep's config. A record that does not parse or does not match
+    its task (its fields, its key and its file name must agree; its version
+    must be this rs3kit's) is not used: :meth:`done_keys` moves it to
+    ``quarantine/`` with a :class:`~rs3kit.exceptions.StoreWarning`, so the
+    sweep runs its task again; :meth:`results` skips it and
+    :meth:`unusable` lists it.
 
     Parameters
     ----------
@@ -187,19 +229,53 @@ class ResultStore:
 
     @staticmethod
     def _write(path: Path, data: dict[str, Any]) -> None:
-        temporary = path.with_suffix(f".{os.getpid()}.tmp")
-        temporary.write_text(json.dumps(data, indent=1))
-        os.replace(temporary, path)
+        temporary = path.with_name(f".{path.name}.{os.getpid()}.{os.urandom(4).hex()}.tmp")
+        try:
+            with temporary.open("w") as handle:
+                handle.write(json.dumps(data, indent=1))
+                handle.flush()
+                os.fsync(handle.fileno())
+            os.replace(temporary, path)
+        finally:
+            temporary.unlink(missing_ok=True)
+
+    def _read(self, path: Path) -> tuple[dict[str, Any] | None, str | None]:
+        """A record and ``None``, or ``None`` and why it cannot be used."""
+        try:
+            data = json.loads(path.read_text())
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
+            return None, f"does not parse ({type(error).__name__}: {error})"
+        problem = _record_problem(data, path.stem, self.version)
+        return (None, problem) if problem else (data, None)
+
+    def _records(self) -> Iterator[tuple[Path, dict[str, Any] | None, str | None]]:
+        for path in sorted((self.directory / "done").glob("*.json")):
+            yield (path, *self._read(path))
 
     def done_keys(self) -> set[str]:
-        """Return the keys of the finished tasks.
+        """Return the keys of the finished tasks, quarantining unusable records.
 
         Returns
         -------
         set of str
-            One per ``done/*.json``.
+            One per valid ``done/*.json``. Each unusable record is moved to
+            ``quarantine/`` (with a :class:`~rs3kit.exceptions.StoreWarning`
+            naming it and the reason), so its task counts as not done.
         """
-        return {path.stem for path in (self.directory / "done").glob("*.json")}
+        keys = set()
+        for path, data, problem in self._records():
+            if data is not None:
+                keys.add(path.stem)
+                continue
+            folder = self.directory / "quarantine"
+            folder.mkdir(exist_ok=True)
+            target = folder / path.name
+            if target.exists():
+                target = folder / f"{path.stem}.{time.time_ns()}.json"
+            os.replace(path, target)
+            message = f"{path} {problem}: moved to {target} and its task runs again"
+            warnings.warn(message, StoreWarning, stacklevel=2)
+        return keys
 
     def record(self, key: str, result: dict[str, Any]) -> None:
         """Store a finished task (and clear an earlier failure).
@@ -233,27 +309,82 @@ class ResultStore:
         self._write(self.directory / "failed" / f"{key}.json", data)
 
     def results(self) -> list[dict[str, Any]]:
-        """Every stored result, sorted by key.
+        """Every usable stored result, sorted by key.
 
         Returns
         -------
         list of dict
-            The records of ``done/``.
+            The valid records of ``done/`` (see :meth:`unusable` for the
+            others; nothing is moved).
         """
-        paths = sorted((self.directory / "done").glob("*.json"))
-        return [json.loads(path.read_text()) for path in paths]
+        return [data for _, data, _ in self._records() if data is not None]
+
+    def unusable(self) -> list[tuple[Path, str]]:
+        """The records of ``done/`` that do not parse or do not match their task.
+
+        Returns
+        -------
+        list of (pathlib.Path, str)
+            Each file and why it is not used.
+        """
+        return [(path, problem) for path, data, problem in self._records() if data is None]
 
     def failures(self) -> list[dict[str, Any]]:
-        """Every task that failed all its attempts.
+        """Every task that failed all its attempts and has no result since.
 
         Returns
         -------
         list of dict
-            The records of ``failed/``.
+            The readable records of ``failed/`` (a failure record that does
+            not parse is skipped).
         """
-        return [
-            json.loads(p.read_text()) for p in sorted((self.directory / "failed").glob("*.json"))
-        ]
+        done = {path.stem for path, data, _ in self._records() if data is not None}
+        records = []
+        for path in sorted((self.directory / "failed").glob("*.json")):
+            if path.stem in done:
+                continue  # a kill between storing the result and clearing this
+            try:
+                data = json.loads(path.read_text())
+            except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+                continue
+            if isinstance(data, dict):
+                records.append(data)
+        return records
+
+
+def _record_problem(data: object, stem: str, version: str) -> str | None:
+    """Why a parsed ``done/`` record cannot be used (``None``: it can)."""
+    if not isinstance(data, dict):
+        return f"is not a record (a JSON {type(data).__name__})"
+    fields: dict[str, type | tuple[type, ...]] = {
+        "system": str,
+        "noise": (int, float),
+        "method": str,
+        "seed": int,
+        "key": str,
+        "cost": (int, float),
+        "final_state": list,
+        "version": str,
+    }
+    for field, kind in fields.items():
+        value = data.get(field)
+        if isinstance(value, bool) or not isinstance(value, kind):
+            return f"has no valid {field!r}"
+    if data["version"] != version:
+        return f"was written by rs3kit {data['version']}, not {version}"
+    try:
+        task = EpisodeTask(data["system"], data["noise"], data["method"], data["seed"])
+    except (TypeError, ValueError) as error:
+        return f"holds no valid task ({error})"
+    if not data["key"] == task.key == stem:
+        return f"does not match its task (key {data['key']!r}, task {task.key!r}, file {stem!r})"
+    cost = data["cost"]
+    if math.isnan(cost) or cost < 0:
+        return f"has an invalid cost {cost!r}"
+    state = data["final_state"]
+    if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in state):
+        return "has an invalid final_state"
+    return None
 
 
 @dataclass(frozen=True)
@@ -469,7 +600,19 @@ def bootstrap_interval(
     -------
     low, high : float
         The interval.
+
+    Raises
+    ------
+    ValueError
+        If ``costs`` is empty or not 1-D, ``level`` is not in (0, 1) or
+        ``resamples < 1``.
     """
+    costs = np.asarray(costs, dtype=np.float64)
+    if costs.ndim != 1 or costs.shape[0] == 0:
+        message = f"costs must be a non-empty 1-D array, got shape {costs.shape}"
+        raise ValueError(message)
+    level = check_real(level, "level", low=0.0, high=1.0, low_open=True, high_open=True)
+    resamples = check_positive_int(resamples, "resamples")
     rng = np.random.default_rng(seed)
     draws = rng.integers(0, costs.shape[0], size=(resamples, costs.shape[0]))
     values = np.array([statistic(costs[row]) for row in draws])

@@ -170,6 +170,7 @@ def _crash_once(task: EpisodeTask) -> dict:
         "method": task.method,
         "seed": task.seed,
         "cost": float(task.seed),
+        "final_state": [0.0, 0.0],
     }
 
 
