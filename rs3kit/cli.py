@@ -1,11 +1,19 @@
-"""The ``rs3kit`` command."""
+"""The ``rs3kit`` command.
+
+Every error ends the command with one line on stderr, ``rs3kit: error: ...``,
+and a non-zero status: 2 for a usage error (bad arguments, an output folder
+that holds another run), 1 for a failure while running. ``--debug`` shows the
+traceback instead.
+"""
 
 from __future__ import annotations
 
 import argparse
 import json
 import math
+import re
 import sys
+import tempfile
 import time
 from collections.abc import Sequence
 from dataclasses import asdict
@@ -50,6 +58,21 @@ def _non_negative(text: str) -> float:
     return value
 
 
+def _level(text: str) -> float:
+    value = float(text)
+    if not (math.isfinite(value) and 0.0 <= value < 1.0):
+        message = f"must be a risk level in [0, 1), got {text}"
+        raise argparse.ArgumentTypeError(message)
+    return value
+
+
+def _address(text: str) -> str:
+    if not re.fullmatch(r"[a-z][a-z0-9+]*://[^\s:/]+:\d{1,5}", text):
+        message = f"must be an address PROTOCOL://HOST:PORT (tcp://10.0.0.5:8786), got {text!r}"
+        raise argparse.ArgumentTypeError(message)
+    return text
+
+
 def _seed(text: str) -> int:
     value = int(text)
     if value < 0:
@@ -68,6 +91,9 @@ def _parser() -> argparse.ArgumentParser:
     """
     parser = _Parser(prog="rs3kit", description="Risk-sensitive stochastic search (RS3) MPC.")
     parser.add_argument("--version", action="version", version=f"rs3kit {__version__}")
+    parser.add_argument(
+        "--debug", action="store_true", help="show the traceback of an error (for bug reports)"
+    )
     commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     run = commands.add_parser(
         "run",
@@ -100,6 +126,11 @@ def _parser() -> argparse.ArgumentParser:
         help="output folder (default rs3kit-output)",
     )
     run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    run.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace an earlier run in the output folder (its files are removed first)",
+    )
     reproduce = commands.add_parser(
         "reproduce",
         help="reproduce a result of the paper",
@@ -137,6 +168,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     where.add_argument(
         "--scheduler",
+        type=_address,
         default=None,
         help="table1: run the episodes on a running Dask scheduler, tcp://HOST:PORT",
     )
@@ -153,16 +185,33 @@ def _parser() -> argparse.ArgumentParser:
         description="RS3 on a static problem whose CVaR- and mean-optimal answers differ.",
     )
     demo.add_argument("--seed", type=_seed, default=0, help="random seed (default 0)")
-    demo.add_argument("--gamma", type=float, default=0.9, help="CVaR level (default 0.9)")
+    demo.add_argument(
+        "--gamma", type=_level, default=0.9, help="CVaR level in [0, 1) (default 0.9)"
+    )
     return parser
 
 
 def _prepare(out: Path) -> None:
-    """Create the output folder before a long run (fail fast, in one line)."""
+    """Create the output folder and check that it takes files, before a long run."""
     try:
         out.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=out):
+            pass
     except OSError as error:
-        sys.exit(f"rs3kit: error: cannot use {out} as the output folder: {error}")
+        reason = error.strerror or str(error)
+        message = f"cannot write to the output folder {out}: {reason}"
+        raise OSError(message) from error
+
+
+# What `rs3kit run` writes into its folder.
+_RUN_FILES = ("summary.json", "episode_*.npz", "trajectories.png", "costs.png")
+
+
+def _earlier_run(out: Path) -> list[Path]:
+    """The files of an earlier ``rs3kit run`` in ``out``."""
+    if not out.is_dir():
+        return []
+    return sorted(path for pattern in _RUN_FILES for path in out.glob(pattern))
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -174,7 +223,16 @@ def _run(args: argparse.Namespace) -> int:
     setup = (pendulum_setup if args.system == "pendulum" else cartpole_setup)(args.noise)
     if args.steps is not None:
         setup = replace(setup, steps=args.steps)
+    earlier = _earlier_run(args.out)
+    if earlier and not args.overwrite:
+        sys.stderr.write(
+            f"rs3kit: error: {args.out} holds an earlier run ({len(earlier)} files, "
+            "summary.json among them); pass --overwrite to replace it or choose another --out\n"
+        )
+        return 2
     _prepare(args.out)
+    for path in earlier:
+        path.unlink()
     start = time.perf_counter()
     evaluation, trajectories = run_setup(
         setup, args.episodes, risk=RISKS[args.risk], seed=args.seed, progress=sys.stderr.isatty()
@@ -332,10 +390,7 @@ def _report(args: argparse.Namespace) -> int:
     """The ``report`` command."""
     from rs3kit.experiments.report import write_report
 
-    try:
-        target = write_report(args.directory)
-    except FileNotFoundError as error:
-        sys.exit(f"rs3kit: error: {error}")
+    target = write_report(args.directory)
     print(f"wrote {target}")
     return 0
 
@@ -370,6 +425,26 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     parser = _parser()
     args = parser.parse_args(argv)
+    try:
+        return _dispatch(parser, args)
+    except KeyboardInterrupt:
+        if args.debug:
+            raise
+        sys.stderr.write("rs3kit: interrupted\n")
+        return 130
+    except Exception as error:
+        if args.debug:
+            raise
+        lines = str(error).strip().splitlines()
+        reason = lines[0] if lines else type(error).__name__
+        if not isinstance(error, (OSError, ValueError, ImportError)):  # likely a bug
+            reason += f" ({type(error).__name__}; rerun with --debug for the traceback)"
+        sys.stderr.write(f"rs3kit: error: {reason}\n")
+        return 1
+
+
+def _dispatch(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+    """Run the chosen command; return its exit status."""
     if args.command == "run":
         return _run(args)
     if args.command == "reproduce":

@@ -117,3 +117,110 @@ def test_table1_layout_and_paper_rows() -> None:
     assert "pend 1.0" in table[0]
     assert any(line.startswith("RS3 ") and "173.0" in line for line in table)
     assert any("CVaR" in line and "177.6" in line for line in table)  # the paper's CVaR at s = 1
+
+
+def _one_line_error(capsys: pytest.CaptureFixture[str], code: int, status: int) -> str:
+    """The single stderr line of a failed command (and no traceback)."""
+    captured = capsys.readouterr()
+    assert code == status
+    lines = captured.err.strip().splitlines()
+    assert len(lines) == 1, captured.err
+    assert lines[0].startswith("rs3kit"), lines[0]
+    assert "Traceback" not in captured.err
+    return lines[0]
+
+
+def _exit_code(argv: list[str]) -> int:
+    try:
+        return main(argv)
+    except SystemExit as stop:  # argparse's usage errors, sys.exit("message")
+        return stop.code if isinstance(stop.code, int) else 1
+
+
+@pytest.mark.parametrize(
+    ("argv", "status", "match"),
+    [
+        (["demo", "--gamma", "1.5"], 2, "--gamma: must be a risk level in [0, 1)"),
+        (["demo", "--gamma", "nan"], 2, "--gamma"),
+        (["run", "--episodes", "0"], 2, "--episodes"),
+        (["run", "--noise", "-1"], 2, "--noise"),
+        (["reproduce", "table1", "--scheduler", "localhost"], 2, "--scheduler"),
+        (["reproduce", "belief"], 2, "NAME"),
+        (["reproduce", "table1", "extra"], 2, "takes no NAME"),
+    ],
+)
+def test_usage_errors_are_one_line_with_status_2(capsys, argv, status, match) -> None:
+    assert match in _one_line_error(capsys, _exit_code(argv), status)
+
+
+def test_report_on_a_file_or_an_empty_folder_is_one_line(tmp_path, capsys) -> None:
+    file = tmp_path / "table1.json"
+    file.write_text("[]")
+    assert "is not a folder" in _one_line_error(capsys, _exit_code(["report", str(file)]), 1)
+    assert "no stored results" in _one_line_error(
+        capsys, _exit_code(["report", str(tmp_path)]), 1
+    )
+    assert not (tmp_path / "done").exists()  # reading a folder creates nothing in it
+
+
+def test_an_unwritable_output_folder_fails_before_any_work(tmp_path, capsys) -> None:
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    for argv in (
+        ["run", "--out", str(blocker / "out")],
+        ["reproduce", "table1", "--out", str(blocker / "out")],
+        ["reproduce", "belief", "all", "--out", str(blocker / "out")],
+    ):
+        line = _one_line_error(capsys, _exit_code(argv), 1)
+        assert "cannot write to the output folder" in line
+
+
+def test_run_refuses_an_earlier_run_unless_overwrite(tmp_path, capsys) -> None:
+    out = tmp_path / "out"
+    tiny = ["run", "--steps", "3", "--no-figures", "--out", str(out)]
+    assert main([*tiny, "--episodes", "2"]) == 0
+    capsys.readouterr()
+    assert "--overwrite" in _one_line_error(capsys, _exit_code([*tiny, "--episodes", "1"]), 2)
+    assert len(list(out.glob("episode_*.npz"))) == 2  # nothing touched
+    (out / "notes.txt").write_text("mine")
+    assert main([*tiny, "--episodes", "1", "--overwrite"]) == 0
+    assert [path.name for path in out.glob("episode_*.npz")] == ["episode_000.npz"]
+    assert (out / "notes.txt").read_text() == "mine"  # only the run's own files go
+
+
+def test_dask_errors_are_one_line(tmp_path, capsys, monkeypatch) -> None:
+    import distributed
+
+    monkeypatch.setitem(sys.modules, "distributed", None)  # not installed
+    argv = ["reproduce", "table1", "--episodes", "1", "--out", str(tmp_path)]
+    line = _one_line_error(capsys, _exit_code([*argv, "--workers", "2"]), 1)
+    assert "pip install 'rs3kit[dask]'" in line
+    monkeypatch.setitem(sys.modules, "distributed", distributed)
+
+    def refuse(*args, **kwargs):
+        raise OSError("Timed out trying to connect to tcp://10.9.9.9:8786 after 10 s")
+
+    monkeypatch.setattr(distributed, "Client", refuse)
+    line = _one_line_error(capsys, _exit_code([*argv, "--scheduler", "tcp://10.9.9.9:8786"]), 1)
+    assert "cannot connect to the Dask scheduler tcp://10.9.9.9:8786" in line
+
+
+def test_debug_shows_the_traceback_and_bugs_say_so(tmp_path, capsys, monkeypatch) -> None:
+    file = tmp_path / "file"
+    file.write_text("")
+    with pytest.raises(FileNotFoundError):
+        main(["--debug", "report", str(file)])
+    import rs3kit.cli as cli
+
+    def broken(args):
+        raise RuntimeError("boom")
+
+    monkeypatch.setattr(cli, "_demo", broken)
+    line = _one_line_error(capsys, main(["demo"]), 1)
+    assert line == "rs3kit: error: boom (RuntimeError; rerun with --debug for the traceback)"
+
+    def interrupted(args):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "_demo", interrupted)
+    assert _one_line_error(capsys, main(["demo"]), 130) == "rs3kit: interrupted"

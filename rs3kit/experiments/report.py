@@ -123,6 +123,12 @@ def write_report(directory: str | Path) -> Path:
     from rs3kit.plotting import plot_cost_histogram
 
     folder = Path(directory)
+    if not folder.is_dir():
+        message = f"{folder} is not a folder (give the sweep's folder, OUT/table1)"
+        raise FileNotFoundError(message)
+    if not (folder / "done").is_dir():
+        message = f"{folder} holds no stored results (done/*.json)"
+        raise FileNotFoundError(message)
     store = ResultStore(folder)
     rows = summarise(store)
     if not rows:

@@ -442,9 +442,11 @@ def dask_executor(
     Raises
     ------
     ImportError
-        Without ``distributed`` (``pip install distributed``).
+        Without ``distributed`` (``pip install 'rs3kit[dask]'``).
     ValueError
         Unless exactly one of ``workers`` and ``scheduler`` is given.
+    ConnectionError
+        If the scheduler cannot be reached within 10 s.
     """
     if (workers is None) == (scheduler is None):
         message = "give exactly one of workers= and scheduler="
@@ -452,11 +454,15 @@ def dask_executor(
     try:
         from distributed import Client, LocalCluster
     except ImportError as error:
-        message = "Dask sweeps need distributed: pip install distributed"
+        message = "Dask sweeps need distributed: pip install 'rs3kit[dask]'"
         raise ImportError(message) from error
     cluster = None
     if scheduler is not None:
-        client = Client(scheduler)
+        try:
+            client = Client(scheduler, timeout="10s")
+        except (OSError, TimeoutError, ValueError, TypeError) as error:
+            message = f"cannot connect to the Dask scheduler {scheduler}: {error}"
+            raise ConnectionError(message) from error
     else:
         cluster = LocalCluster(
             n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
