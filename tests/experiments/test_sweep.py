@@ -133,9 +133,9 @@ def test_bootstrap_interval_covers_the_mean_of_a_normal_sample() -> None:
 def test_report_command_on_an_empty_folder_is_a_one_line_error(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    with pytest.raises(SystemExit) as error:
-        main(["report", str(tmp_path)])
-    assert "no stored results" in str(error.value)
+    assert main(["report", str(tmp_path)]) == 1
+    error = capsys.readouterr().err
+    assert error == f"rs3kit: error: {tmp_path} holds no stored results (done/*.json)\n"
 
 
 def test_reproduce_table1_and_report_end_to_end(
