@@ -32,6 +32,42 @@ FloatArray = NDArray[np.float64]
 WEIGHT_SUM_ATOL = 1e-9
 
 
+def real_array(value: ArrayLike, name: str) -> FloatArray:
+    """Read ``value`` as a float64 array of any shape, refusing what is not real.
+
+    Parameters
+    ----------
+    value : array_like
+        The argument as given by the caller.
+    name : str
+        Its name, used in error messages.
+
+    Returns
+    -------
+    ndarray
+        A float64 view or copy of ``value``.
+
+    Raises
+    ------
+    TypeError
+        If ``value`` is complex (the cast would drop the imaginary part) or
+        cannot be read as real numbers (strings, objects, ragged lists).
+    """
+    try:
+        raw = np.asarray(value)
+    except (TypeError, ValueError) as error:
+        message = f"{name} must be an array of real numbers"
+        raise TypeError(message) from error
+    if raw.dtype.kind == "c":
+        message = f"{name} must be real, got complex values"
+        raise TypeError(message)
+    try:
+        return raw.astype(np.float64, copy=False)
+    except (TypeError, ValueError) as error:
+        message = f"{name} must be an array of real numbers, got dtype {raw.dtype}"
+        raise TypeError(message) from error
+
+
 def as_array(
     value: ArrayLike,
     name: str,
@@ -65,13 +101,10 @@ def as_array(
     ShapeError
         If the rank or a size differs from the requirement.
     TypeError
-        If ``value`` cannot be read as real numbers.
+        If ``value`` cannot be read as real numbers (complex values
+        included: their imaginary part would be lost).
     """
-    try:
-        array = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as error:
-        message = f"{name} must be an array of real numbers"
-        raise TypeError(message) from error
+    array = real_array(value, name)
     if array.ndim != ndim:
         message = f"{name} must have {ndim} dimension(s), got shape {array.shape}"
         raise ShapeError(message)
@@ -183,6 +216,58 @@ def check_real(
         message = f"{name} must be finite and in {left}{low}, {high}{right}, got {value!r}"
         raise ValueError(message)
     return number
+
+
+def check_positive_reals(**values: float) -> None:
+    """Check that each named scalar is a finite real number above zero.
+
+    Parameters
+    ----------
+    **values : float
+        The scalars, by argument name (a mass, a length, a time step).
+
+    Raises
+    ------
+    TypeError
+        If a value is not a real number.
+    ValueError
+        If a value is not finite or not positive; the message names it.
+    """
+    for name, value in values.items():
+        check_real(value, name, low=0.0, low_open=True)
+
+
+def check_bound(value: float, name: str) -> float:
+    """Check a symmetric actuator bound: positive, possibly infinite, not NaN.
+
+    Parameters
+    ----------
+    value : float
+        The bound (``inf`` for none).
+    name : str
+        Its name, used in the error message.
+
+    Returns
+    -------
+    float
+        ``value`` as a Python float.
+
+    Raises
+    ------
+    TypeError
+        If ``value`` is not a real number.
+    ValueError
+        If ``value`` is NaN or not positive.
+    """
+    if isinstance(value, (bool, complex, np.complexfloating)) or not isinstance(
+        value, (int, float, np.integer, np.floating)
+    ):
+        message = f"{name} must be a real number, got {type(value).__name__}"
+        raise TypeError(message)
+    if not float(value) > 0.0:  # also NaN
+        message = f"{name} must be positive (inf for no bound), got {value!r}"
+        raise ValueError(message)
+    return float(value)
 
 
 def check_positive_int(value: int, name: str, *, minimum: int = 1) -> int:
@@ -309,6 +394,29 @@ def check_model_dimensions(name: str, part: object, model: object) -> None:
         raise ShapeError(message)
 
 
+def check_cost_dimensions(cost: object, model: object) -> None:
+    """Check that a cost that declares ``nx`` and ``nu`` (as QuadraticCost does) fits the model.
+
+    Parameters
+    ----------
+    cost, model : object
+        The cost (its ``nx``/``nu`` are optional) and the model.
+
+    Raises
+    ------
+    ShapeError
+        If the cost declares other dimensions than the model's.
+    """
+    ours = (getattr(cost, "nx", None), getattr(cost, "nu", None))
+    theirs = (model.nx, model.nu)  # type: ignore[attr-defined]
+    if all(isinstance(size, int) for size in ours) and ours != theirs:
+        message = (
+            f"the cost is for nx={ours[0]}, nu={ours[1]}; "
+            f"the model has nx={theirs[0]}, nu={theirs[1]}"
+        )
+        raise ShapeError(message)
+
+
 def check_shift(steps: int, time_steps: int, dim: int) -> tuple[int, int]:
     """Check the arguments of a shift of ``time_steps`` blocks of a length-``dim`` vector.
 
@@ -367,7 +475,7 @@ def check_covariance(value: ArrayLike, size: int, name: str) -> FloatArray:
         If an entry is not finite, the matrix is not symmetric, or it has a
         negative eigenvalue (beyond round-off).
     """
-    array = np.asarray(value, dtype=np.float64)
+    array = real_array(value, name)
     if array.shape == (size,):
         check_finite(array, name)
         if (array < 0).any():

@@ -11,6 +11,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from rs3kit._validation import (
     as_array,
+    check_cost_dimensions,
     check_finite,
     check_model_dimensions,
     check_positive_int,
@@ -106,6 +107,10 @@ class RS3Config:
     def __post_init__(self) -> None:
         """Validate the settings (the search ones as :class:`SearchConfig` does)."""
         _ = self.search
+        for name in ("common_random_numbers", "include_mean", "kernel_sampling"):
+            if not isinstance(getattr(self, name), bool):
+                message = f"{name} must be True or False, got {getattr(self, name)!r}"
+                raise TypeError(message)
         for name in ("n_scenarios", "steps_per_solve"):
             check_positive_int(getattr(self, name), name)
         if self.first_iterations is not None:
@@ -255,6 +260,15 @@ class RS3Controller:
                 message = f"{name} must be a {kind.__name__}, got {type(value).__name__}"
                 raise TypeError(message)
         check_model_dimensions("policy", policy, dynamics)
+        check_cost_dimensions(cost, dynamics)
+        if isinstance(scenarios, GaussianNoiseScenarios) and np.shape(scenarios.std) != (
+            dynamics.nu,
+        ):
+            message = (
+                f"scenarios.std must have one standard deviation per control, shape "
+                f"({dynamics.nu},), got {np.shape(scenarios.std)}"
+            )
+            raise ShapeError(message)
         if distribution.dim != policy.dim:
             message = f"the distribution has dimension {distribution.dim}, the policy {policy.dim}"
             raise ShapeError(message)

@@ -37,7 +37,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rs3kit._validation import as_array, check_positive_int, check_real
+from rs3kit._validation import as_array, check_finite, check_positive_int, check_real
 from rs3kit.exceptions import ShapeError, StepSizeWarning
 from rs3kit.risk.base import RiskMeasure
 from rs3kit.sampling.base import SamplingDistribution
@@ -256,6 +256,7 @@ def polyak_average(average: ArrayLike | None, theta: ArrayLike, count: int) -> F
     array([2.])
     """
     new = as_array(theta, "theta", ndim=1, shape=(None,))
+    check_finite(new, "theta")
     count = check_positive_int(count, "count", minimum=0)
     if count == 0:
         return new.copy()
@@ -263,6 +264,7 @@ def polyak_average(average: ArrayLike | None, theta: ArrayLike, count: int) -> F
         message = "average must be given when count > 0"
         raise ValueError(message)
     old = as_array(average, "average", ndim=1, shape=new.shape)
+    check_finite(old, "average")
     return old + (new - old) / (count + 1)
 
 

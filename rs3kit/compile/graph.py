@@ -186,7 +186,8 @@ class Program:
         Raises
         ------
         CompilationError
-            If the function uses an operation without a translation.
+            If the function uses an operation without a translation, or holds
+            a NaN constant.
         """
         nodes: list[Node] = []
         slots: dict[int, int] = {}
@@ -200,7 +201,14 @@ class Program:
                 outputs[results[0]][results[1]] = slots[operands[0]]
                 continue
             if op == ca.OP_CONST:
-                node = Node(op, value=float(function.instruction_constant(k)))
+                value = float(function.instruction_constant(k))
+                if value != value:  # NaN
+                    message = (
+                        f"{function.name()}: the expression holds a NaN constant, so every "
+                        "result would be NaN (check the model's and the cost's parameters)"
+                    )
+                    raise CompilationError(message)
+                node = Node(op, value=value)
             elif op == ca.OP_INPUT:
                 node = Node(op, source=(operands[0], operands[1]))
             elif op in OPS:

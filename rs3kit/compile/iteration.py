@@ -37,6 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rs3kit._quantile import CUMULATIVE_WEIGHT_TOL, _rank
+from rs3kit._validation import check_std
 from rs3kit.compile.rollout import CompiledRollout, _threads
 from rs3kit.exceptions import ShapeError
 from rs3kit.risk.base import RiskMeasure
@@ -260,7 +261,8 @@ class KernelIteration:
         self._moments = moments
         self.rollout = rollout
         self.risk = risk
-        self.noise_std = np.array(noise_std, dtype=np.float64)
+        # The kernel reads nu of them through a pointer: check before it can.
+        self.noise_std = check_std(noise_std, rollout.nu, "noise_std")
         self._noise_std_address = self.noise_std.ctypes.data
         self.per_candidate = per_candidate
         self._risk_code = _RISK_CODES.get(type(risk), 0)

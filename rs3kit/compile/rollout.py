@@ -13,9 +13,11 @@ from numpy.typing import ArrayLike, NDArray
 
 from rs3kit._validation import (
     as_array,
+    check_cost_dimensions,
     check_finite,
     check_model_dimensions,
     check_positive_int,
+    real_array,
 )
 from rs3kit.compile.build import (
     BuildFailure,
@@ -167,7 +169,7 @@ def scenario_inputs(
     arrays = [("x0", x0_array), ("params", params_array)]
     noise_array = None
     if noise is not None:
-        noise_array = np.asarray(noise, dtype=np.float64)
+        noise_array = real_array(noise, "noise")
         if noise_array.shape not in ((m, horizon, d.nu), (n, m, horizon, d.nu)):
             message = (
                 f"noise must have shape (M, T, nu) = {(m, horizon, d.nu)} or "
@@ -532,7 +534,7 @@ def compile_rollout(
     TypeError
         If an argument is not a Dynamics, Cost or Policy.
     ShapeError
-        If the policy's dimensions are not the model's.
+        If the policy's or the cost's dimensions are not the model's.
     ValueError
         If the policy's horizon is not ``horizon``.
     CompilationError
@@ -548,6 +550,7 @@ def compile_rollout(
         if not isinstance(value, kind):
             message = f"{name} must be a {kind.__name__}, got {type(value).__name__}"
             raise TypeError(message)
+    check_cost_dimensions(cost, dynamics)
     horizon = check_positive_int(horizon, "horizon")
     if dtype not in ("float64", "float32"):
         message = f"dtype must be 'float64' or 'float32', got {dtype!r}"

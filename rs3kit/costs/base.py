@@ -7,6 +7,7 @@ from abc import ABC, abstractmethod
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from rs3kit._validation import real_array
 from rs3kit.exceptions import ShapeError
 
 __all__ = ["Cost"]
@@ -16,7 +17,7 @@ FloatArray = NDArray[np.float64]
 
 def _batch(value: ArrayLike, name: str) -> FloatArray:
     """``value`` as a float64 array of rank >= 1 (its last axis the features)."""
-    array = np.asarray(value, dtype=np.float64)
+    array = real_array(value, name)
     if array.ndim == 0:
         message = f"{name} must have shape (..., n), got a scalar"
         raise ShapeError(message)

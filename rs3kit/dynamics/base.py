@@ -8,7 +8,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rs3kit._validation import as_array, check_finite
+from rs3kit._validation import as_array, check_finite, real_array
 from rs3kit.exceptions import ShapeError
 
 __all__ = ["Dynamics"]
@@ -234,7 +234,7 @@ class Dynamics(ABC):
         ndarray of shape (..., width)
             As float64.
         """
-        array = np.asarray(value, dtype=np.float64)
+        array = real_array(value, name)
         if array.ndim == 0 or array.shape[-1] != width:
             message = f"{name} must have shape (..., {width}), got {array.shape}"
             raise ShapeError(message)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -13,6 +14,7 @@ from rs3kit._validation import (
     check_covariance,
     check_finite,
     check_positive_int,
+    check_real,
     check_weights,
 )
 from rs3kit.dynamics.base import Dynamics
@@ -331,14 +333,29 @@ def gaussian_prior(
     """
     parameters = {} if parameters is None else dict(parameters)
     bounds = {} if parameter_lower is None else dict(parameter_lower)
+    if not isinstance(dynamics, Dynamics):
+        message = f"dynamics must be a Dynamics model, got {type(dynamics).__name__}"
+        raise TypeError(message)
     nx = dynamics.nx
     state_mean = as_array(state_mean, "state_mean", ndim=1, shape=(nx,))
+    check_finite(state_mean, "state_mean")
     state_covariance = check_covariance(state_covariance, nx, "state_covariance")
     base = (
         dynamics.nominal_parameters
         if params is None
         else as_array(params, "params", ndim=1, shape=(dynamics.n_params,), min_size=0)
     )
+    check_finite(base, "params")
+    for name, pair in parameters.items():
+        if not isinstance(pair, (tuple, list)) or len(pair) != 2:
+            message = f"parameters[{name!r}] must be a (mean, variance) pair, got {pair!r}"
+            raise TypeError(message)
+        check_real(pair[0], f"parameters[{name!r}] mean")
+        check_real(pair[1], f"parameters[{name!r}] variance", low=0.0)
+    for name, bound in bounds.items():
+        if not (isinstance(bound, (int, float)) and not math.isnan(bound)):
+            message = f"parameter_lower[{name!r}] must be a number, got {bound!r}"
+            raise ValueError(message)
     unknown = [name for name in bounds if name not in parameters]
     if unknown:
         message = f"parameter_lower names parameters that are not estimated: {unknown}"
@@ -349,9 +366,6 @@ def gaussian_prior(
     covariance = np.zeros((d, d))
     covariance[:nx, :nx] = state_covariance
     for k, (_, variance) in enumerate(parameters.values()):
-        if not np.isfinite(variance) or variance < 0:
-            message = f"parameter variances must be finite and >= 0, got {variance!r}"
-            raise ValueError(message)
         covariance[nx + k, nx + k] = variance
     lower = None
     if bounds:

@@ -35,6 +35,17 @@ class _FilterpyAdapter(Estimator):
     prior: Belief
     _filter: Any
 
+    @staticmethod
+    def _check_sensor(measurement: MeasurementModel) -> None:
+        """A Kalman update inverts ``H P H' + R``: it needs ``R`` positive definite."""
+        if isinstance(measurement, MeasurementModel) and measurement._whiten is None:
+            message = (
+                "measurement covariance must be positive definite for a Kalman filter "
+                "(a singular one makes the innovation covariance singular); give every "
+                "sensor channel a positive noise variance"
+            )
+            raise ValueError(message)
+
     def _predict(self, u: FloatArray, rng: np.random.Generator) -> None:
         self._filter.predict(u=u)
 
@@ -118,6 +129,7 @@ class KalmanFilter(_FilterpyAdapter):
             message = "KalmanFilter needs a LinearMeasurement (z = H x + v)"
             raise TypeError(message)
         prior = _check_prior(prior)
+        self._check_sensor(measurement)
         a = as_array(transition, "transition", ndim=2, shape=(measurement.nx, measurement.nx))
         b = as_array(control, "control", ndim=2, shape=(measurement.nx, None))
         check_finite(a, "transition")
@@ -196,8 +208,21 @@ class UnscentedKalmanFilter(_FilterpyAdapter):
         beta: float = 2.0,
         kappa: float = 0.0,
     ) -> None:
+        if not isinstance(dynamics, Dynamics):
+            message = f"dynamics must be a Dynamics model, got {type(dynamics).__name__}"
+            raise TypeError(message)
         prior = _check_prior(prior)
         super().__init__(dynamics.nu, measurement)
+        self._check_sensor(measurement)
+        try:
+            np.linalg.cholesky(prior.covariance)
+        except np.linalg.LinAlgError as error:
+            message = (
+                "prior covariance must be positive definite for the unscented filter (its "
+                "sigma points take a Cholesky factor); give a known state or parameter a "
+                "small positive variance"
+            )
+            raise ValueError(message) from error
         if prior.nx != dynamics.nx or measurement.nx != dynamics.nx:
             message = "the prior, the measurement and the model must have the same states"
             raise ShapeError(message)

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from rs3kit._validation import check_positive_int, check_real
 from rs3kit.costs import QuadraticCost
 from rs3kit.dynamics.symbolic import SymbolicDynamics
 from rs3kit.mpc import RS3Config, RS3Controller
@@ -122,6 +123,33 @@ class ComparisonSetup:
     policy: str = "open_loop"
     gain_variance: float = 1.0
 
+    def __post_init__(self) -> None:
+        """Check the fields a typo could make meaningless.
+
+        Raises
+        ------
+        ValueError
+            If ``system``, ``sampling`` or ``policy`` is unknown, ``noise``
+            is negative or not finite, ``steps``/``horizon`` are not
+            positive, ``gamma`` is outside ``[0, 1)`` or a variance or
+            ``kappa`` is not positive.
+        """
+        choices = {
+            "system": ("pendulum", "cartpole"),
+            "sampling": ("truncated", "clipped"),
+            "policy": ("open_loop", "linear_feedback"),
+        }
+        for name, allowed in choices.items():
+            if getattr(self, name) not in allowed:
+                message = f"{name} must be one of {allowed}, got {getattr(self, name)!r}"
+                raise ValueError(message)
+        check_real(self.noise, "noise", low=0.0)
+        check_positive_int(self.steps, "steps")
+        check_positive_int(self.horizon, "horizon")
+        check_real(self.gamma, "gamma", low=0.0, high=1.0, high_open=True)
+        for name in ("sampling_variance", "kappa", "gain_variance"):
+            check_real(getattr(self, name), name, low=0.0, low_open=True)
+
     def cost(self) -> QuadraticCost:
         """The appendix cost: running ``x'Qx + u'Ru``, terminal ``x'Qx``.
 
@@ -156,6 +184,7 @@ def pendulum_setup(noise: float = 1.0) -> ComparisonSetup:
     ComparisonSetup
         The setting.
     """
+    noise = check_real(noise, "noise", low=0.0)
     budget = {"n_iterations": 4, "first_iterations": 40}
     return ComparisonSetup(
         system="pendulum",
@@ -194,6 +223,7 @@ def cartpole_setup(noise: float = 1.0) -> ComparisonSetup:
     ComparisonSetup
         The setting.
     """
+    noise = check_real(noise, "noise", low=0.0)
     return ComparisonSetup(
         system="cartpole",
         noise=noise,

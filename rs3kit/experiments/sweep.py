@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from rs3kit._validation import check_positive_int, check_real
+from rs3kit._validation import check_no_nan, check_positive_int, check_real, real_array
 from rs3kit.exceptions import StoreWarning
 from rs3kit.experiments.comparison import (
     cartpole_setup,
@@ -613,10 +613,11 @@ def bootstrap_interval(
         If ``costs`` is empty or not 1-D, ``level`` is not in (0, 1) or
         ``resamples < 1``.
     """
-    costs = np.asarray(costs, dtype=np.float64)
+    costs = real_array(costs, "costs")
     if costs.ndim != 1 or costs.shape[0] == 0:
         message = f"costs must be a non-empty 1-D array, got shape {costs.shape}"
         raise ValueError(message)
+    check_no_nan(costs, "costs")
     level = check_real(level, "level", low=0.0, high=1.0, low_open=True, high_open=True)
     resamples = check_positive_int(resamples, "resamples")
     rng = np.random.default_rng(seed)

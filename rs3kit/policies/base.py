@@ -96,6 +96,26 @@ class Policy(ABC):
             The planned controls, before noise and clipping.
         """
 
+    def _batch(self, x: ArrayLike, eta_t: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """``act_batch``'s arguments, checked: states ``(N, M, nx)``, blocks ``(N, block_size)``.
+
+        Non-finite states pass (a diverged trajectory of a rollout costs
+        ``+inf``; the law need not refuse it); the parameters must be finite.
+
+        Raises
+        ------
+        ShapeError
+            If ``x`` is not ``(N, M, nx)`` or ``eta_t`` not ``(N, block_size)``.
+        TypeError
+            If either is not real.
+        ValueError
+            If ``eta_t`` is not finite.
+        """
+        states = as_array(x, "x", ndim=3, shape=(None, None, self.nx), min_size=0)
+        blocks = as_array(eta_t, "eta_t", ndim=2, shape=(states.shape[0], self.block_size))
+        check_finite(blocks, "eta_t")
+        return states, blocks
+
     @property
     def dim(self) -> int:
         """Length ``D`` of the flattened parameters."""

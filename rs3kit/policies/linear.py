@@ -123,8 +123,7 @@ class LinearFeedbackPolicy(SymbolicPolicy):
         ndarray of shape (N, M, nu)
             The planned controls (before noise and clipping).
         """
-        states = np.asarray(x, dtype=np.float64)
-        blocks = np.asarray(eta_t, dtype=np.float64)
+        states, blocks = self._batch(x, eta_t)
         n = blocks.shape[0]
         gains = blocks[:, : self.nu * self.nx].reshape(n, self.nu, self.nx)
         error = states - self.reference

@@ -197,8 +197,9 @@ class NeuralPolicy(Policy):
             If the network returns the wrong shape.
         """
         torch = self._torch
-        states = torch.as_tensor(np.asarray(x, dtype=np.float64), dtype=self._dtype)
-        weights = torch.tensor(np.asarray(eta_t, dtype=np.float64), dtype=self._dtype)
+        states_array, blocks = self._batch(x, eta_t)
+        states = torch.as_tensor(states_array, dtype=self._dtype)
+        weights = torch.tensor(blocks, dtype=self._dtype)
         with torch.no_grad():
             out = self._batched(weights, states)
         result = out.double().cpu().numpy()

@@ -114,6 +114,6 @@ class OpenLoopPolicy(SymbolicPolicy):
         ndarray of shape (N, M, nu)
             ``eta_t`` clipped to the policy's bounds, repeated over ``M``.
         """
-        states = np.asarray(x)
-        blocks = np.clip(np.asarray(eta_t, dtype=np.float64), self.lower, self.upper)
+        states, blocks = self._batch(x, eta_t)
+        blocks = np.clip(blocks, self.lower, self.upper)
         return np.repeat(blocks[:, None, :], states.shape[1], axis=1)

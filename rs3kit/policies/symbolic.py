@@ -90,8 +90,7 @@ class SymbolicPolicy(Policy):
         ndarray of shape (N, M, nu)
             The planned controls (before noise and clipping).
         """
-        states = np.asarray(x, dtype=np.float64)
-        blocks = np.asarray(eta_t, dtype=np.float64)
+        states, blocks = self._batch(x, eta_t)
         n, m = states.shape[:2]
         if self._law is None:
             xs, es = ca.SX.sym("x", self.nx), ca.SX.sym("e", self.block_size)

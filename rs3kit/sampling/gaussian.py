@@ -36,10 +36,16 @@ def _positive_vector(value: ArrayLike, name: str, dim: int) -> FloatArray:
         A read-only float64 copy.
     """
     array = parameter_vector(value, name, dim)
-    if (array <= 0).any():
-        message = f"{name} must be positive"
+    if (array < _TINY).any():
+        message = (
+            f"{name} must be positive and not subnormal (>= {_TINY:.3g}; its natural "
+            f"parameters 1 / {name} would overflow), got {float(array.min())!r}"
+        )
         raise ValueError(message)
     return array
+
+
+_TINY = float(np.finfo(np.float64).tiny)
 
 
 class Gaussian(TimeIndexedDistribution):
@@ -75,7 +81,7 @@ class Gaussian(TimeIndexedDistribution):
     def __init__(self, mean: ArrayLike, cov: ArrayLike) -> None:
         self._mean = parameter_vector(mean, "mean")
         dim = self._mean.shape[0]
-        cov_array = np.asarray(cov, dtype=np.float64)
+        cov_array = np.asarray(cov)
         if cov_array.ndim == 1:
             self._cov = _positive_vector(cov_array, "cov", dim)
             self._scale = frozen(np.sqrt(self._cov))

@@ -24,6 +24,9 @@ FloatArray = NDArray[np.float64]
 LOCATION_MARGIN = 30.0
 
 
+_TINY = float(np.finfo(np.float64).tiny)
+
+
 class TruncatedGaussian(TimeIndexedDistribution):
     r"""Independent normals truncated to a box, with fixed variances.
 
@@ -75,8 +78,11 @@ class TruncatedGaussian(TimeIndexedDistribution):
         self._loc = parameter_vector(loc, "loc")
         dim = self._loc.shape[0]
         self._variance = parameter_vector(variance, "variance", dim)
-        if (self._variance <= 0).any():
-            message = "variance must be positive"
+        if (self._variance < _TINY).any():
+            message = (
+                f"variance must be positive and not subnormal (>= {_TINY:.3g}; the natural "
+                f"parameters loc / variance would overflow), got {float(self._variance.min())!r}"
+            )
             raise ValueError(message)
         self._scale = frozen(np.sqrt(self._variance))
         bounds = []
@@ -87,6 +93,15 @@ class TruncatedGaussian(TimeIndexedDistribution):
         self._lower, self._upper = bounds
         if not (self._lower < self._upper).all():
             message = "lower must be below upper on every coordinate"
+            raise ValueError(message)
+        # The truncated variance is at most width**2 / 12: it must stay a
+        # normal float, or the natural step divides by zero.
+        width = self._upper - self._lower
+        if (width * width / 12.0 < _TINY).any():
+            message = (
+                "upper - lower must be at least 5.2e-154 on every coordinate (a narrower "
+                f"box's variance underflows to 0), got {float(width.min())!r}"
+            )
             raise ValueError(message)
         margin = LOCATION_MARGIN * self._scale
         self._loc_low, self._loc_high = frozen(self._lower - margin), frozen(self._upper + margin)

@@ -11,11 +11,18 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rs3kit._validation import as_array, check_finite, check_positive_int
+from rs3kit._validation import (
+    as_array,
+    check_cost_dimensions,
+    check_finite,
+    check_positive_int,
+    check_std,
+)
 from rs3kit.costs.base import Cost
 from rs3kit.dynamics.base import Dynamics
 from rs3kit.estimation.base import Estimator
 from rs3kit.estimation.measurement import MeasurementModel
+from rs3kit.exceptions import ShapeError
 from rs3kit.risk import CVaR, VaR
 
 __all__ = ["Controller", "Evaluation", "Trajectory", "episode_streams", "evaluate", "simulate"]
@@ -221,25 +228,43 @@ def simulate(
     Raises
     ------
     ValueError
-        If an estimator comes without ``estimator_rng``, or the sensor does
-        not measure the plant's state.
+        If an estimator comes without ``estimator_rng``, the sensor does
+        not measure the plant's state, ``control_noise`` is negative or not
+        finite, or ``x0`` or ``params`` is not finite.
+    ShapeError
+        If an array has the wrong shape, or ``controller.act`` returns one.
+    TypeError
+        If ``plant`` is no Dynamics, ``rng`` no Generator, ``controller``
+        has no ``act``/``reset`` (or ``act`` returns no pair), ``cost`` is
+        no Cost or ``estimator`` no Estimator.
     """
+    if not isinstance(plant, Dynamics):
+        message = f"plant must be a Dynamics model, got {type(plant).__name__}"
+        raise TypeError(message)
+    if not isinstance(rng, np.random.Generator):
+        message = f"rng must be a numpy.random.Generator, got {type(rng).__name__}"
+        raise TypeError(message)
+    if estimator is not None and not isinstance(estimator, Estimator):
+        message = f"estimator must be an Estimator, got {type(estimator).__name__}"
+        raise TypeError(message)
     steps = check_positive_int(steps, "steps")
     state = as_array(x0, "x0", ndim=1, shape=(plant.nx,)).copy()
     check_finite(state, "x0")
-    std = (
-        np.zeros(plant.nu)
-        if control_noise is None
-        else as_array(control_noise, "control_noise", ndim=1, shape=(plant.nu,))
-    )
+    std = check_std(control_noise, plant.nu, "control_noise")
     true_params = (
         plant.nominal_parameters
         if params is None
         else as_array(params, "params", ndim=1, shape=(plant.n_params,), min_size=0)
     )
+    check_finite(true_params, "params")
+    for name, method in (("act", "act"), ("reset", "reset")):
+        if not callable(getattr(controller, method, None)):
+            message = f"controller must have an {name}() method, got {type(controller).__name__}"
+            raise TypeError(message)
     if not isinstance(cost, Cost):
         message = f"cost must be a Cost, got {type(cost).__name__}"
         raise TypeError(message)
+    check_cost_dimensions(cost, plant)
     tracker = None if estimator is None else _Tracker(plant, estimator, estimator_rng, sensor)
     controller.reset(seed)
     states = np.empty((steps + 1, plant.nx))
@@ -249,7 +274,24 @@ def simulate(
     states[0] = state
     estimate = state if tracker is None else tracker.start(state, rng)
     for k in range(steps):
-        control, info = controller.act(estimate)
+        answer = controller.act(estimate)
+        if not (isinstance(answer, tuple) and len(answer) == 2):
+            message = (
+                "controller.act must return (control, info), got "
+                f"{type(answer).__name__}"
+            )
+            raise TypeError(message)
+        control, info = answer
+        control = np.asarray(control)
+        if control.shape != (plant.nu,) or control.dtype.kind not in "biuf":
+            message = (
+                f"controller.act must return {plant.nu} real controls (shape ({plant.nu},)), "
+                f"got shape {control.shape} of {control.dtype}"
+            )
+            raise ShapeError(message)
+        if not np.isfinite(control).all():
+            message = f"controller.act returned a control that is not finite: {control}"
+            raise ValueError(message)
         times[k] = getattr(info, "solve_time", np.nan)
         applied = np.clip(
             control + std * rng.standard_normal(plant.nu), plant.control_lower, plant.control_upper

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import casadi as ca
 
+from rs3kit._validation import check_bound, check_positive_reals
 from rs3kit.dynamics.symbolic import Integrator, SymbolicDynamics
 
 __all__ = ["CartPole"]
@@ -64,6 +65,10 @@ class CartPole(SymbolicDynamics):
         integrator: Integrator = "euler",
         substeps: int = 1,
     ) -> None:
+        check_positive_reals(
+            gravity=gravity, masscart=masscart, masspole=masspole, length=length
+        )
+        check_bound(max_force, "max_force")
         super().__init__(
             state_names=("x", "x_dot", "theta", "theta_dot"),
             control_names=("force",),

@@ -6,7 +6,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from rs3kit._validation import check_positive_int
+from rs3kit._validation import check_bound, check_positive_int, check_positive_reals
 from rs3kit.dynamics.symbolic import SymbolicDynamics
 
 __all__ = ["DoubleIntegrator"]
@@ -43,6 +43,8 @@ class DoubleIntegrator(SymbolicDynamics):
         self, *, dim: int = 1, mass: float = 1.0, dt: float = 0.1, max_force: float = np.inf
     ) -> None:
         self.dim = check_positive_int(dim, "dim")
+        check_positive_reals(mass=mass)
+        check_bound(max_force, "max_force")
         super().__init__(
             state_names=[f"q{i}" for i in range(dim)] + [f"v{i}" for i in range(dim)],
             control_names=[f"u{i}" for i in range(dim)],

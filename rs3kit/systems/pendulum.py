@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import casadi as ca
 
+from rs3kit._validation import check_bound, check_positive_reals
 from rs3kit.dynamics.symbolic import Integrator, SymbolicDynamics
 
 __all__ = ["Pendulum"]
@@ -58,6 +59,10 @@ class Pendulum(SymbolicDynamics):
         integrator: Integrator = "semi_implicit_euler",
         substeps: int = 1,
     ) -> None:
+        check_positive_reals(g=g, m=m, l=l)
+        check_bound(max_torque, "max_torque")
+        if max_speed is not None:
+            check_bound(max_speed, "max_speed")
         if max_speed is not None and (integrator != "semi_implicit_euler" or substeps != 1):
             message = (
                 "max_speed makes the model gymnasium's clipped semi-implicit step: "

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import casadi as ca
 
+from rs3kit._validation import check_positive_reals, check_real
 from rs3kit.dynamics.symbolic import Integrator, SymbolicDynamics
 
 __all__ = ["Quadcopter"]
@@ -74,6 +75,8 @@ class Quadcopter(SymbolicDynamics):
         integrator: Integrator = "rk4",
         substeps: int = 1,
     ) -> None:
+        check_positive_reals(mass=mass, Ixx=Ixx, Iyy=Iyy, Izz=Izz, gravity=gravity)
+        check_real(drag, "drag", low=0.0)
         super().__init__(
             state_names=(
                 "x",

@@ -450,3 +450,19 @@ def test_short_time_steps_interleave_two_chains(monkeypatch, name: str, chains: 
     monkeypatch.setattr(codegen, "CHAINS", 1)
     single = compile_rollout(model, cost, 12, backend="c")(x0, params, controls, noise)
     np.testing.assert_allclose(single, interleaved, rtol=1e-13)
+
+
+class NaNModel(SymbolicDynamics):
+    """A model whose expression holds a NaN constant (a typo'd parameter)."""
+
+    def __init__(self):
+        super().__init__(state_names=("x",), control_names=("u",), parameters={}, dt=0.5)
+
+    def equations(self, x, u, p):
+        return float("nan") * x + u
+
+
+@pytest.mark.parametrize("backend", ["c", "numpy"])
+def test_a_nan_constant_in_a_model_is_a_compilation_error(backend: str) -> None:
+    with pytest.raises(CompilationError, match="NaN constant"):
+        compile_rollout(NaNModel(), QuadraticCost([1.0], [0.0], [0.0]), 4, backend=backend)

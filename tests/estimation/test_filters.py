@@ -73,7 +73,7 @@ def test_belief_rejects_bad_input() -> None:
         gaussian_prior(Pendulum(), [0.0, 0.0], [1.0, 1.0], {"mass": (1.0, 1.0)})
     with pytest.raises(ValueError, match="sum to 1"):
         Belief.from_particles(np.zeros((2, 2)), [0.5, 0.6], 2, np.zeros(0))
-    with pytest.raises(ValueError, match="finite and >= 0"):
+    with pytest.raises(ValueError, match=r"parameters\['m'\] variance must be finite"):
         gaussian_prior(Pendulum(), [0.0, 0.0], [1.0, 1.0], {"m": (1.0, -1.0)})
 
 
