@@ -51,7 +51,8 @@ def real_array(value: ArrayLike, name: str) -> FloatArray:
     ------
     TypeError
         If ``value`` is complex (the cast would drop the imaginary part) or
-        cannot be read as real numbers (strings, objects, ragged lists).
+        not numbers: strings, ``None`` (which numpy reads as NaN), other
+        objects, ragged lists.
     """
     try:
         raw = np.asarray(value)
@@ -61,11 +62,10 @@ def real_array(value: ArrayLike, name: str) -> FloatArray:
     if raw.dtype.kind == "c":
         message = f"{name} must be real, got complex values"
         raise TypeError(message)
-    try:
-        return raw.astype(np.float64, copy=False)
-    except (TypeError, ValueError) as error:
+    if raw.dtype.kind not in "biuf":  # objects (None reads as NaN), strings, dates
         message = f"{name} must be an array of real numbers, got dtype {raw.dtype}"
-        raise TypeError(message) from error
+        raise TypeError(message)
+    return raw.astype(np.float64, copy=False)
 
 
 def as_array(
