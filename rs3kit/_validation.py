@@ -270,6 +270,27 @@ def check_bound(value: float, name: str) -> float:
     return float(value)
 
 
+def check_rng(rng: object, name: str = "rng") -> None:
+    """Raise ``TypeError`` unless ``rng`` is a :class:`numpy.random.Generator`.
+
+    Parameters
+    ----------
+    rng : object
+        The generator a stochastic call was given.
+    name : str, default "rng"
+        Its name, used in the message.
+
+    Raises
+    ------
+    TypeError
+        If it is not a ``numpy.random.Generator`` (``None`` and the legacy
+        ``RandomState`` included: rs3kit uses no global random state).
+    """
+    if not isinstance(rng, np.random.Generator):
+        message = f"{name} must be a numpy.random.Generator, got {type(rng).__name__}"
+        raise TypeError(message)
+
+
 def check_positive_int(value: int, name: str, *, minimum: int = 1) -> int:
     """Check that ``value`` is an integer of at least ``minimum``.
 

@@ -217,6 +217,7 @@ class ControlNoise(GaussianNoiseScenarios):
         """
         m = check_positive_int(n_scenarios, "n_scenarios")
         state = as_array(state, "state", ndim=1, shape=(None,))
+        check_finite(state, "state")
         rows = self._params_rows.get(m)
         if rows is None:  # the same M on every call of a controller: made once
             rows = self._params_rows[m] = np.broadcast_to(self.params, (m, self.params.shape[0]))

@@ -101,6 +101,7 @@ SAMPLING: list[Case] = [
     ("gradient eta wrong width", lambda: Gaussian([0.0], [1.0]).gradient(np.ones((3, 2)), np.ones(3) / 3), ShapeError, "eta"),
     ("step negative size", lambda: Gaussian([0.0], [1.0]).step(np.zeros(1), -1.0), ValueError, "step_size"),
     ("step gradient NaN", lambda: Gaussian([0.0], [1.0]).step(np.array([np.nan]), 1.0), ValueError, "gradient"),
+    ("Adaptive step overflowing", lambda: AdaptiveGaussian([0.0], [1.0]).update(np.array([[1e200], [-1e200]]), np.array([0.5, 0.5]), 1.0), ValueError, "eta"),
     ("shift_blocks steps > T", lambda: shift_blocks(np.zeros(4), np.zeros(4), 5, 4), ValueError, "steps"),
 ]
 
@@ -126,6 +127,8 @@ DYNAMICS: list[Case] = [
     ("step u wrong width", lambda: Pendulum().step(np.zeros(2), np.zeros(2)), ShapeError, "u"),
     ("step x complex", lambda: Pendulum().step(np.zeros(2) + 1j, np.zeros(1)), TypeError, "x"),
     ("step params wrong width", lambda: Pendulum().step(np.zeros(2), np.zeros(1), np.zeros(7)), ShapeError, "params"),
+    ("model parameter complex", lambda: DoubleIntegrator(mass=1 + 2j), TypeError, "mass"),
+    ("model parameter text", lambda: Pendulum(g="ten"), TypeError, "g"),
     ("parameter_index unknown", lambda: Pendulum().parameter_index("mass"), KeyError, "mass"),
 ]
 
@@ -149,6 +152,8 @@ POLICIES: list[Case] = [
     ("act_batch eta rows differ", lambda: OpenLoopPolicy(2, 1, 5).act_batch(np.zeros((3, 4, 2)), np.zeros((2, 1))), ShapeError, "eta_t"),
     ("act_batch eta wrong width", lambda: LinearFeedbackPolicy(2, 1, 5).act_batch(np.zeros((3, 4, 2)), np.zeros((3, 1))), ShapeError, "eta_t"),
     ("act_batch x complex", lambda: LinearFeedbackPolicy(2, 1, 5).act_batch(np.zeros((3, 4, 2)) + 1j, np.zeros((3, 3))), TypeError, "x"),
+    ("LinearFeedback gain NaN", lambda: LinearFeedbackPolicy(2, 1, 5).initial_distribution(gain_variance=1.0, feedforward_variance=1.0, gain=[[np.nan, 0.0]]), ValueError, "gain"),
+    ("act_batch eta NaN", lambda: OpenLoopPolicy(2, 1, 5).act_batch(np.zeros((2, 4, 2)), np.full((2, 1), np.nan)), ValueError, "eta_t"),
     ("LinearFeedback reference wrong size", lambda: LinearFeedbackPolicy(2, 1, 5, reference=[0.0]), ShapeError, "reference"),
 ]
 
@@ -159,6 +164,8 @@ COMPILE: list[Case] = [
     ("cost of another size", lambda: compile_rollout(Pendulum(), QuadraticCost([1, 1, 1], [1], [0, 0, 0]), 3), ValueError, "cost"),
     ("rollout x0 wrong width", lambda: _rollout()(np.zeros((2, 3)), None, np.zeros((4, 3, 1))), ShapeError, "x0"),
     ("rollout controls wrong horizon", lambda: _rollout()(np.zeros((2, 2)), None, np.zeros((4, 5, 1))), ShapeError, "controls|blocks"),
+    ("rollout blocks complex", lambda: _rollout()(np.zeros((2, 2)), None, np.zeros((4, 3, 1)) + 1j), TypeError, "blocks"),
+    ("rollout noise complex", lambda: _rollout()(np.zeros((2, 2)), None, np.zeros((4, 3, 1)), np.zeros((2, 3, 1)) + 1j), TypeError, "noise"),
     ("rollout x0 NaN", lambda: _rollout()(np.full((2, 2), np.nan), None, np.zeros((4, 3, 1))), ValueError, "x0"),
     ("rollout noise wrong shape", lambda: _rollout()(np.zeros((2, 2)), None, np.zeros((4, 3, 1)), np.zeros((3, 3, 1))), ShapeError, "noise"),
     ("step kernel x NaN", lambda: compile_step(Pendulum())(np.full((1, 2), np.nan), np.zeros((1, 1)), np.ones((1, 3))), ValueError, "x"),
@@ -178,6 +185,10 @@ ESTIMATION: list[Case] = [
     ("prior of a non-model", lambda: gaussian_prior(object(), [0.0], [1.0]), TypeError, "dynamics"),
     ("UKF singular sensor", lambda: UnscentedKalmanFilter(Pendulum(), FullStateMeasurement([0.0, 1.0]), gaussian_prior(Pendulum(), [0, 0], [1, 1])), ValueError, "measurement covariance"),
     ("particles 0", lambda: ParticleFilter(Pendulum(), FullStateMeasurement([1.0, 1.0]), gaussian_prior(Pendulum(), [0, 0], [1, 1]), 0), ValueError, "n_particles"),
+    ("Belief sample without rng", lambda: gaussian_prior(Pendulum(), [0, 0], [1, 1]).sample(3, rng=None), TypeError, "rng"),
+    ("filter reset without rng", lambda: ParticleFilter(Pendulum(), FullStateMeasurement([1.0, 1.0]), gaussian_prior(Pendulum(), [0, 0], [1, 1]), 10).reset(rng=None), TypeError, "rng"),
+    ("sensor covariance complex", lambda: FullStateMeasurement(np.array([0.1 + 1j, 0.1])), TypeError, "covariance"),
+    ("sensor covariance text", lambda: FullStateMeasurement(["a", "b"]), TypeError, "covariance"),
     ("sensor covariance negative", lambda: FullStateMeasurement([-1.0, 1.0]), ValueError, "covariance"),
     ("resample weights negative", lambda: systematic_resample([0.5, -0.5, 1.0], rng=RNG), ValueError, "weights"),
     ("log weights +inf", lambda: normalize_log_weights([np.inf, 0.0]), ValueError, "log_weights"),
@@ -209,6 +220,8 @@ SCENARIOS_MPC_SIM: list[Case] = [
     ("simulate plant not a model", lambda: _simulate(plant=object()), TypeError, "plant"),
     ("simulate cost of another model", lambda: _simulate(cost=QuadraticCost([1.0] * 3, [1.0], [0.0] * 3)), ShapeError, "cost"),
     ("simulate no controller", lambda: _simulate(controller=object()), TypeError, "controller"),
+    ("evaluate of a non-Trajectory", lambda: evaluate(lambda seed: 1.0, 2), TypeError, "run_episode must return a Trajectory"),
+    ("ControlNoise sample NaN state", lambda: ControlNoise([1.0], params=[10.0, 1.0, 1.0]).sample(np.array([np.nan, 0.0]), 3, 4, rng=RNG), ValueError, "state"),
     ("evaluate episodes 0", lambda: evaluate(lambda seed: None, 0), ValueError, "episodes"),
 ]
 

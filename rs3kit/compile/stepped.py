@@ -15,7 +15,7 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rs3kit._validation import check_finite
+from rs3kit._validation import check_finite, real_array
 from rs3kit.compile.rollout import BatchedRollout, CompiledStep, scenario_inputs
 from rs3kit.costs.base import Cost
 from rs3kit.dynamics.base import Dynamics
@@ -78,15 +78,15 @@ class SteppedRollout(BatchedRollout):
         self, x0: ArrayLike, params: ArrayLike | None, controls: ArrayLike, noise: ArrayLike | None
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray | None]:
         """Validate the inputs, without copying broadcast policy parameters."""
-        array = np.asarray(controls, dtype=np.float64)
+        array = real_array(controls, "blocks")
         if array.ndim != 3 or array.shape[1:] != (self.horizon, self.block):
             message = (
-                f"controls must have shape (N, {self.horizon}, {self.block}), got {array.shape}"
+                f"blocks must have shape (N, {self.horizon}, {self.block}), got {array.shape}"
             )
             raise ShapeError(message)
         # A policy that is not time-indexed passes one block broadcast over
         # the steps (stride 0): check that block once, and keep the view.
-        check_finite(array[:, :1] if array.strides[1] == 0 else array, "controls")
+        check_finite(array[:, :1] if array.strides[1] == 0 else array, "blocks")
         x0_c, params_c, noise_c = scenario_inputs(
             self.dynamics, self.horizon, array.shape[0], x0, params, noise
         )
@@ -141,7 +141,7 @@ class SteppedRollout(BatchedRollout):
     @staticmethod
     def _checked(value: ArrayLike, shape: tuple[int, ...], owner: object, what: str) -> FloatArray:
         """``value`` as float64 of ``shape``, or a :class:`ShapeError` naming ``owner.what``."""
-        array = np.asarray(value, dtype=np.float64)
+        array = real_array(value, f"{type(owner).__name__}.{what}")
         if array.shape != shape:
             message = (
                 f"{type(owner).__name__}.{what} returned shape {array.shape} in the stepped "

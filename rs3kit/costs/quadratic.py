@@ -8,7 +8,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rs3kit._validation import as_array, check_finite
+from rs3kit._validation import as_array, check_finite, real_array
 from rs3kit.costs.symbolic import SymbolicCost
 from rs3kit.exceptions import ShapeError
 
@@ -52,7 +52,7 @@ def _square_matrix(value: ArrayLike, name: str, size: int) -> FloatArray:
     ndarray of shape (size, size)
         The matrix.
     """
-    array = np.asarray(value, dtype=np.float64)
+    array = real_array(value, name)
     matrix = np.diag(array) if array.ndim == 1 else array
     matrix = as_array(matrix, name, ndim=2, shape=(size, size))
     check_finite(matrix, name)
@@ -111,7 +111,7 @@ class QuadraticCost(SymbolicCost):
         nx = target_array.shape[0]
         self.target = target_array.copy()
         self.Q = _square_matrix(Q, "Q", nx)
-        r_array = np.asarray(R, dtype=np.float64)
+        r_array = real_array(R, "R")
         nu = r_array.shape[0] if r_array.ndim >= 1 else 0
         if nu == 0:
             message = f"R must have shape (nu,) or (nu, nu), got {r_array.shape}"
@@ -224,7 +224,7 @@ class QuadraticCost(SymbolicCost):
         ShapeError
             If the last axis of ``x`` is not ``nx``.
         """
-        x = np.asarray(x, dtype=np.float64)
+        x = real_array(x, "x")
         if x.ndim == 0 or x.shape[-1] != self.nx:
             message = f"x must have {self.nx} entries per row, got shape {x.shape}"
             raise ShapeError(message)

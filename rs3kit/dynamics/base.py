@@ -8,7 +8,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rs3kit._validation import as_array, check_finite, real_array
+from rs3kit._validation import as_array, check_finite, check_real, real_array
 from rs3kit.exceptions import ShapeError
 
 __all__ = ["Dynamics"]
@@ -100,8 +100,10 @@ class Dynamics(ABC):
             if len(set(names)) != len(names):
                 message = f"{kind} names must be unique, got {names}"
                 raise ValueError(message)
-        nominal = np.array([float(value) for value in parameters.values()], dtype=np.float64)
-        check_finite(nominal, "parameters")
+        nominal = np.array(
+            [check_real(value, f"parameters[{name!r}]") for name, value in parameters.items()],
+            dtype=np.float64,
+        )
         nominal.setflags(write=False)
         self.nominal_parameters = nominal
         dt = float(dt)

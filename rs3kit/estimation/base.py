@@ -7,7 +7,7 @@ from abc import ABC, abstractmethod
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rs3kit._validation import as_array, check_finite, check_positive_int
+from rs3kit._validation import as_array, check_finite, check_positive_int, check_rng
 from rs3kit.estimation.belief import Belief
 from rs3kit.estimation.measurement import MeasurementModel
 
@@ -92,6 +92,7 @@ class Estimator(ABC):
         rng : numpy.random.Generator
             Draws the initial particles (when there are any).
         """
+        check_rng(rng)
         self._reset(rng)
 
     def predict(self, u: ArrayLike, *, rng: np.random.Generator) -> None:
@@ -113,6 +114,7 @@ class Estimator(ABC):
         """
         control = as_array(u, "u", ndim=1, shape=(self.nu,))
         check_finite(control, "u")
+        check_rng(rng)
         self._predict(control, rng)
 
     def update(self, z: ArrayLike, *, rng: np.random.Generator) -> None:
@@ -132,6 +134,7 @@ class Estimator(ABC):
         ValueError
             If ``z`` is not finite.
         """
+        check_rng(rng)
         self._update(self.measurement.validate(z), rng)
 
     @property

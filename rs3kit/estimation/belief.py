@@ -15,6 +15,7 @@ from rs3kit._validation import (
     check_finite,
     check_positive_int,
     check_real,
+    check_rng,
     check_weights,
 )
 from rs3kit.dynamics.base import Dynamics
@@ -264,6 +265,7 @@ class Belief:
             leaves ``rng`` untouched.
         """
         n = check_positive_int(n, "n")
+        check_rng(rng)
         if self.particles is not None and self.weights is not None:
             index = rng.choice(self.particles.shape[0], size=n, p=self.weights)
             y = self.particles[index]

@@ -9,7 +9,13 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import solve_triangular
 
-from rs3kit._validation import as_array, check_covariance, check_finite, check_positive_int
+from rs3kit._validation import (
+    as_array,
+    check_covariance,
+    check_finite,
+    check_positive_int,
+    real_array,
+)
 from rs3kit.exceptions import ShapeError
 
 __all__ = ["FullStateMeasurement", "FunctionMeasurement", "LinearMeasurement", "MeasurementModel"]
@@ -201,7 +207,7 @@ class FullStateMeasurement(LinearMeasurement):
     """
 
     def __init__(self, covariance: ArrayLike) -> None:
-        array = np.asarray(covariance, dtype=np.float64)
+        array = real_array(covariance, "covariance")
         if array.ndim not in (1, 2) or array.shape[0] == 0:
             message = f"covariance must have shape (nx,) or (nx, nx), got {array.shape}"
             raise ShapeError(message)

@@ -165,12 +165,14 @@ class LinearFeedbackPolicy(SymbolicPolicy):
         k = (
             np.zeros((self.nu, self.nx))
             if gain is None
-            else as_array(gain, "gain", ndim=2, shape=(self.nu, self.nx))
+            else _finite(as_array(gain, "gain", ndim=2, shape=(self.nu, self.nx)), "gain")
         )
         v = (
             np.zeros(self.nu)
             if feedforward is None
-            else as_array(feedforward, "feedforward", ndim=1, shape=(self.nu,))
+            else _finite(
+                as_array(feedforward, "feedforward", ndim=1, shape=(self.nu,)), "feedforward"
+            )
         )
         mean = np.tile(np.concatenate([k.ravel(), v]), self.horizon)
         variance = np.tile(
@@ -180,3 +182,9 @@ class LinearFeedbackPolicy(SymbolicPolicy):
             self.horizon,
         )
         return Gaussian(mean, variance)
+
+
+def _finite(array: FloatArray, name: str) -> FloatArray:
+    """``array``, checked finite (the message names ``name``)."""
+    check_finite(array, name)
+    return array

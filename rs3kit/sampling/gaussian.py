@@ -312,7 +312,14 @@ class AdaptiveGaussian(TimeIndexedDistribution):
         """The same step from centred moments, without cancellation for ``|mu| >> sigma``."""
         centred = eta - self._mean
         mean = self._mean + step_size * (weights @ centred)
-        variance = (1.0 - step_size) * self._variance + step_size * (weights @ centred**2)
+        with np.errstate(over="ignore"):
+            variance = (1.0 - step_size) * self._variance + step_size * (weights @ centred**2)
+        if not (np.isfinite(mean).all() and np.isfinite(variance).all()):
+            message = (
+                "eta is too far from the mean: the variance of the step overflows "
+                f"(largest |eta - mean| = {float(np.abs(centred).max()):.3g})"
+            )
+            raise ValueError(message)
         return self._with(mean, np.maximum(variance, self._min_variance))
 
     def _shift(self, steps: int, time_steps: int) -> Self:

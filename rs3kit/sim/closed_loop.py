@@ -313,6 +313,14 @@ def simulate(
     )
 
 
+def _total_cost(trajectory: object) -> float:
+    """The episode cost of what ``run_episode`` returned (a Trajectory)."""
+    if not isinstance(trajectory, Trajectory):
+        message = f"run_episode must return a Trajectory, got {type(trajectory).__name__}"
+        raise TypeError(message)
+    return trajectory.total_cost
+
+
 class _Tracker:
     """The estimator's side of the closed loop: measure, update, predict, record."""
 
@@ -434,7 +442,7 @@ def evaluate(
         from tqdm import tqdm
 
         iterator = tqdm(seeds, desc="episodes", unit="ep")
-    costs = np.array([run_episode(int(s)).total_cost for s in iterator])
+    costs = np.array([_total_cost(run_episode(int(s))) for s in iterator])
     row = costs[None, :]
     return Evaluation(
         costs=costs,
