@@ -18,6 +18,7 @@ import pytest
 from rs3kit import ShapeError
 from rs3kit.compile import compile_rollout, compile_step
 from rs3kit.costs import QuadraticCost
+from rs3kit.dynamics import SymbolicDynamics
 from rs3kit.estimation import (
     FullStateMeasurement,
     KalmanFilter,
@@ -129,6 +130,7 @@ DYNAMICS: list[Case] = [
     ("step params wrong width", lambda: Pendulum().step(np.zeros(2), np.zeros(1), np.zeros(7)), ShapeError, "params"),
     ("model parameter complex", lambda: DoubleIntegrator(mass=1 + 2j), TypeError, "mass"),
     ("model parameter text", lambda: Pendulum(g="ten"), TypeError, "g"),
+    ("equations returning a string", lambda: _Text().step(np.zeros(1), np.zeros(1)), TypeError, "equations must return"),
     ("parameter_index unknown", lambda: Pendulum().parameter_index("mass"), KeyError, "mass"),
 ]
 
@@ -154,6 +156,8 @@ POLICIES: list[Case] = [
     ("act_batch x complex", lambda: LinearFeedbackPolicy(2, 1, 5).act_batch(np.zeros((3, 4, 2)) + 1j, np.zeros((3, 3))), TypeError, "x"),
     ("LinearFeedback gain NaN", lambda: LinearFeedbackPolicy(2, 1, 5).initial_distribution(gain_variance=1.0, feedforward_variance=1.0, gain=[[np.nan, 0.0]]), ValueError, "gain"),
     ("act_batch eta NaN", lambda: OpenLoopPolicy(2, 1, 5).act_batch(np.zeros((2, 4, 2)), np.full((2, 1), np.nan)), ValueError, "eta_t"),
+    ("NeuralPolicy of another input size", lambda: _neural(3), ShapeError, "nx=2"),
+    ("NeuralPolicy of another output size", lambda: _neural(2, outputs=2), ShapeError, "nu=1"),
     ("LinearFeedback reference wrong size", lambda: LinearFeedbackPolicy(2, 1, 5, reference=[0.0]), ShapeError, "reference"),
 ]
 
@@ -240,6 +244,23 @@ EXPERIMENTS: list[Case] = [
     ("cartpole_setup text noise", lambda: cartpole_setup("1.0"), TypeError, "noise"),
     ("bootstrap level 0", lambda: bootstrap_interval(np.ones(3), np.mean, level=0.0), ValueError, "level"),
 ]
+
+
+def _neural(inputs: int, outputs: int = 1):
+    torch = pytest.importorskip("torch")
+    from rs3kit.policies import NeuralPolicy
+
+    return NeuralPolicy(torch.nn.Linear(inputs, outputs), nx=2, nu=1, horizon=3)
+
+
+class _Text(SymbolicDynamics):
+    """A model whose equations return text."""
+
+    def __init__(self) -> None:
+        super().__init__(state_names=("x",), control_names=("u",), parameters={}, dt=0.1)
+
+    def equations(self, x, u, p):
+        return "x + u"
 
 
 class _Bare:

@@ -201,8 +201,17 @@ class SymbolicDynamics(Dynamics):
             The equations' value.
         """
         value = self.equations(x, u, p)
+        if isinstance(value, (list, tuple)):  # one expression per state
+            value = ca.vertcat(*value)
         if not isinstance(value, ca.SX):
-            value = ca.SX(value)
+            try:
+                value = ca.SX(value)
+            except NotImplementedError as error:
+                message = (
+                    f"{type(self).__name__}.equations must return a casadi SX column (or a "
+                    f"list of {self.nx} SX expressions), got {type(value).__name__}"
+                )
+                raise TypeError(message) from error
         if value.shape != (self.nx, 1):
             message = (
                 f"{type(self).__name__}.equations must return an SX column of "

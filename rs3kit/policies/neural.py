@@ -107,6 +107,23 @@ class NeuralPolicy(Policy):
             message = "the module has no parameters to search over"
             raise ValueError(message)
         self._batched = torch.func.vmap(self._forward)
+        # One state through the module: a network for other sizes fails here,
+        # with the sizes named, not deep inside a batched call later.
+        try:
+            with torch.no_grad():
+                out = module(torch.zeros((1, self.nx), dtype=self._dtype))
+        except RuntimeError as error:
+            message = (
+                f"module must take states of nx={self.nx} entries (a batch (B, {self.nx})): "
+                f"{str(error).splitlines()[0]}"
+            )
+            raise ShapeError(message) from error
+        if tuple(out.shape) != (1, self.nu):
+            message = (
+                f"module must return nu={self.nu} controls per state, got shape "
+                f"{tuple(out.shape)} for a batch of one"
+            )
+            raise ShapeError(message)
 
     @property
     def parameter_shape(self) -> tuple[int, ...]:

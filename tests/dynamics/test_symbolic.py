@@ -111,3 +111,21 @@ def test_parameter_lookup() -> None:
     assert model.parameter_index("m") == 1
     with pytest.raises(KeyError, match="no parameter 'mass'"):
         model.parameter_index("mass")
+
+
+class _ListEquations(SymbolicDynamics):
+    """x1' = x2, x2' = u, written as a list of expressions."""
+
+    def __init__(self) -> None:
+        super().__init__(
+            state_names=("q", "v"), control_names=("u",), parameters={}, dt=0.1, time="discrete"
+        )
+
+    def equations(self, x, u, p):
+        return [x[0] + 0.1 * x[1], x[1] + 0.1 * u[0]]
+
+
+def test_equations_may_return_a_list_of_expressions() -> None:
+    np.testing.assert_allclose(
+        _ListEquations().step(np.array([1.0, 2.0]), np.array([3.0])), [1.2, 2.3]
+    )
