@@ -179,6 +179,7 @@ COMPILE: list[Case] = [
 ESTIMATION: list[Case] = [
     ("prior state mean NaN", lambda: gaussian_prior(Pendulum(), [np.nan, 0.0], [1.0, 1.0]), ValueError, "state_mean"),
     ("prior params NaN", lambda: gaussian_prior(Pendulum(), [0.0, 0.0], [1.0, 1.0], params=[np.nan] * 3), ValueError, "params"),
+    ("prior params of zero length", lambda: gaussian_prior(Pendulum(), [0.0, 0.0], [1.0, 1.0], params=[10.0, 1.0, 0.0]), ValueError, "'l' must be positive"),
     ("prior parameter mean NaN", lambda: gaussian_prior(Pendulum(), [0, 0], [1, 1], {"m": (np.nan, 0.1)}), ValueError, r"parameters\['m'\] mean"),
     ("prior parameter not a pair", lambda: gaussian_prior(Pendulum(), [0, 0], [1, 1], {"m": 1.0}), TypeError, r"parameters\['m'\]"),
     ("prior covariance not PSD", lambda: gaussian_prior(Pendulum(), [0, 0], [[1, 2], [2, 1]]), ValueError, "state_covariance"),
@@ -214,6 +215,7 @@ SCENARIOS_MPC_SIM: list[Case] = [
     ("simulate noise negative", lambda: _simulate(control_noise=[-1.0]), ValueError, "control_noise"),
     ("simulate noise NaN", lambda: _simulate(control_noise=[np.nan]), ValueError, "control_noise"),
     ("simulate params NaN", lambda: _simulate(params=[np.nan, 1.0, 1.0]), ValueError, "params"),
+    ("simulate negative mass", lambda: _simulate(params=[10.0, -1.0, 1.0]), ValueError, "'m' must be positive"),
     ("simulate x0 wrong size", lambda: _simulate(x0=[0.0]), ShapeError, "x0"),
     ("simulate steps 0", lambda: _simulate(steps=0), ValueError, "steps"),
     ("simulate controller of 2 controls", lambda: _simulate(controller=_Fixed([0.0, 0.0])), ShapeError, "controller.act"),

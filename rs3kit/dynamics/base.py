@@ -129,6 +129,43 @@ class Dynamics(ABC):
             raise ValueError(message)
         self.uncertain_parameters = tuple(uncertain)
 
+    positive_parameters: tuple[str, ...] = ()
+    """Parameters that must be positive (masses, lengths): :meth:`check_parameters`."""
+
+    def check_parameters(self, params: ArrayLike, name: str = "params") -> FloatArray:
+        """Check parameter rows: shape ``(..., n_params)``, finite, in their domains.
+
+        Parameters
+        ----------
+        params : array_like of shape (..., n_params)
+            Parameter values (one row per scenario, or a single row).
+        name : str, default "params"
+            The argument's name, used in error messages.
+
+        Returns
+        -------
+        ndarray of shape (..., n_params)
+            ``params`` as float64.
+
+        Raises
+        ------
+        ShapeError
+            If the last axis is not ``n_params``.
+        ValueError
+            If a value is not finite, or one of :attr:`positive_parameters`
+            is not positive (the message names it).
+        """
+        array = self._last_axis(params, name, self.n_params)
+        for parameter in self.positive_parameters:
+            column = array[..., self.parameter_index(parameter)]
+            if (column <= 0).any():
+                message = (
+                    f"{name}: the parameter {parameter!r} must be positive, "
+                    f"got {float(column.min())!r}"
+                )
+                raise ValueError(message)
+        return array
+
     @property
     def nx(self) -> int:
         """Number of states."""

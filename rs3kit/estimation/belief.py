@@ -347,7 +347,7 @@ def gaussian_prior(
         if params is None
         else as_array(params, "params", ndim=1, shape=(dynamics.n_params,), min_size=0)
     )
-    check_finite(base, "params")
+    dynamics.check_parameters(base)
     for name, pair in parameters.items():
         if not isinstance(pair, (tuple, list)) or len(pair) != 2:
             message = f"parameters[{name!r}] must be a (mean, variance) pair, got {pair!r}"

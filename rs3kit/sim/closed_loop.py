@@ -256,7 +256,7 @@ def simulate(
         if params is None
         else as_array(params, "params", ndim=1, shape=(plant.n_params,), min_size=0)
     )
-    check_finite(true_params, "params")
+    plant.check_parameters(true_params)
     for name, method in (("act", "act"), ("reset", "reset")):
         if not callable(getattr(controller, method, None)):
             message = f"controller must have an {name}() method, got {type(controller).__name__}"

@@ -53,6 +53,8 @@ class CartPole(SymbolicDynamics):
     array([ 0.    ,  0.1951,  0.    , -0.2927])
     """
 
+    positive_parameters = ("gravity", "masscart", "masspole", "length")
+
     def __init__(
         self,
         *,

@@ -39,6 +39,8 @@ class DoubleIntegrator(SymbolicDynamics):
            [0. , 1. ]])
     """
 
+    positive_parameters = ("mass",)
+
     def __init__(
         self, *, dim: int = 1, mass: float = 1.0, dt: float = 0.1, max_force: float = np.inf
     ) -> None:

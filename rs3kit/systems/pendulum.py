@@ -47,6 +47,8 @@ class Pendulum(SymbolicDynamics):
     array([3.14909265, 0.15      ])
     """
 
+    positive_parameters = ("g", "m", "l")
+
     def __init__(
         self,
         *,

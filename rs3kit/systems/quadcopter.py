@@ -60,6 +60,8 @@ class Quadcopter(SymbolicDynamics):
     True
     """
 
+    positive_parameters = ("mass", "Ixx", "Iyy", "Izz", "gravity")
+
     def __init__(
         self,
         *,
