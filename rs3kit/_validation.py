@@ -6,6 +6,7 @@ errors read the same everywhere and no function reshapes what it is given.
 
 from __future__ import annotations
 
+import numbers
 from collections.abc import Sequence
 
 import numpy as np
@@ -62,7 +63,16 @@ def real_array(value: ArrayLike, name: str) -> FloatArray:
     if raw.dtype.kind == "c":
         message = f"{name} must be real, got complex values"
         raise TypeError(message)
-    if raw.dtype.kind not in "biuf":  # objects (None reads as NaN), strings, dates
+    if raw.dtype.kind == "O":  # Fractions, Decimals, big ints: real; None reads as NaN
+        if any(item is None or isinstance(item, complex) for item in raw.flat):
+            message = f"{name} must be an array of real numbers, got None or complex entries"
+            raise TypeError(message)
+        try:
+            return raw.astype(np.float64)
+        except (TypeError, ValueError) as error:
+            message = f"{name} must be an array of real numbers"
+            raise TypeError(message) from error
+    if raw.dtype.kind not in "biuf":  # strings, dates
         message = f"{name} must be an array of real numbers, got dtype {raw.dtype}"
         raise TypeError(message)
     return raw.astype(np.float64, copy=False)
@@ -168,6 +178,23 @@ def check_finite(array: FloatArray, name: str) -> None:
         raise ValueError(message)
 
 
+def _real_scalar(value: object, name: str) -> float:
+    """``value`` as a float if it is one real number (not a bool), else ``TypeError``.
+
+    Python and numpy numbers, :class:`numbers.Real` (``Fraction``) and 0-d
+    real arrays count; complex numbers, strings and sequences do not.
+    """
+    if isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "iuf":
+        return float(value)
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (numbers.Real, np.number)):
+        message = f"{name} must be a real number, got {type(value).__name__}"
+        raise TypeError(message)
+    if isinstance(value, np.complexfloating):
+        message = f"{name} must be a real number, got {type(value).__name__}"
+        raise TypeError(message)
+    return float(value)
+
+
 def check_real(
     value: float,
     name: str,
@@ -202,12 +229,7 @@ def check_real(
     ValueError
         If ``value`` is not finite or lies outside the interval.
     """
-    if isinstance(value, (bool, complex, np.complexfloating)) or not isinstance(
-        value, (int, float, np.integer, np.floating)
-    ):
-        message = f"{name} must be a real number, got {type(value).__name__}"
-        raise TypeError(message)
-    number = float(value)
+    number = _real_scalar(value, name)
     below = number <= low if low_open else number < low
     above = number >= high if high_open else number > high
     if not np.isfinite(number) or below or above:
@@ -259,15 +281,11 @@ def check_bound(value: float, name: str) -> float:
     ValueError
         If ``value`` is NaN or not positive.
     """
-    if isinstance(value, (bool, complex, np.complexfloating)) or not isinstance(
-        value, (int, float, np.integer, np.floating)
-    ):
-        message = f"{name} must be a real number, got {type(value).__name__}"
-        raise TypeError(message)
-    if not float(value) > 0.0:  # also NaN
+    number = _real_scalar(value, name)
+    if not number > 0.0:  # also NaN
         message = f"{name} must be positive (inf for no bound), got {value!r}"
         raise ValueError(message)
-    return float(value)
+    return number
 
 
 def check_rng(rng: object, name: str = "rng") -> None:

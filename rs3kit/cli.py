@@ -67,8 +67,8 @@ def _level(text: str) -> float:
 
 
 def _address(text: str) -> str:
-    if not re.fullmatch(r"[a-z][a-z0-9+]*://[^\s:/]+:\d{1,5}", text):
-        message = f"must be an address PROTOCOL://HOST:PORT (tcp://10.0.0.5:8786), got {text!r}"
+    if not re.fullmatch(r"([a-z][a-z0-9+]*://)?(\[[0-9a-fA-F:.]+\]|[^\s:/\[\]]+):\d{1,5}", text):
+        message = f"must be an address [PROTOCOL://]HOST:PORT (tcp://10.0.0.5:8786), got {text!r}"
         raise argparse.ArgumentTypeError(message)
     return text
 
@@ -225,9 +225,11 @@ def _run(args: argparse.Namespace) -> int:
         setup = replace(setup, steps=args.steps)
     earlier = _earlier_run(args.out)
     if earlier and not args.overwrite:
+        names = ", ".join(sorted({path.name for path in earlier})[:3])
         sys.stderr.write(
-            f"rs3kit: error: {args.out} holds an earlier run ({len(earlier)} files, "
-            "summary.json among them); pass --overwrite to replace it or choose another --out\n"
+            f"rs3kit: error: {args.out} holds an earlier run ({len(earlier)} files: {names}"
+            f"{', ...' if len(earlier) > 3 else ''}); pass --overwrite to replace it or choose "
+            "another --out\n"
         )
         return 2
     _prepare(args.out)

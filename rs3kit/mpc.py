@@ -108,7 +108,7 @@ class RS3Config:
         """Validate the settings (the search ones as :class:`SearchConfig` does)."""
         _ = self.search
         for name in ("common_random_numbers", "include_mean", "kernel_sampling"):
-            if not isinstance(getattr(self, name), bool):
+            if not isinstance(getattr(self, name), (bool, np.bool_)):
                 message = f"{name} must be True or False, got {getattr(self, name)!r}"
                 raise TypeError(message)
         for name in ("n_scenarios", "steps_per_solve"):

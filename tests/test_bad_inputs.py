@@ -10,6 +10,7 @@ arguments, each ending in one line on stderr and status 2 (usage) or 1
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable
 
 import numpy as np
@@ -157,7 +158,7 @@ POLICIES: list[Case] = [
     ("LinearFeedback gain NaN", lambda: LinearFeedbackPolicy(2, 1, 5).initial_distribution(gain_variance=1.0, feedforward_variance=1.0, gain=[[np.nan, 0.0]]), ValueError, "gain"),
     ("act_batch eta NaN", lambda: OpenLoopPolicy(2, 1, 5).act_batch(np.zeros((2, 4, 2)), np.full((2, 1), np.nan)), ValueError, "eta_t"),
     ("NeuralPolicy of another input size", lambda: _neural(3), ShapeError, "nx=2"),
-    ("NeuralPolicy of another output size", lambda: _neural(2, outputs=2), ShapeError, "nu=1"),
+    ("NeuralPolicy of another output size", lambda: _neural(2, outputs=2), ShapeError, "network returned shape"),
     ("LinearFeedback reference wrong size", lambda: LinearFeedbackPolicy(2, 1, 5, reference=[0.0]), ShapeError, "reference"),
 ]
 
@@ -168,7 +169,7 @@ COMPILE: list[Case] = [
     ("cost of another size", lambda: compile_rollout(Pendulum(), QuadraticCost([1, 1, 1], [1], [0, 0, 0]), 3), ValueError, "cost"),
     ("rollout x0 wrong width", lambda: _rollout()(np.zeros((2, 3)), None, np.zeros((4, 3, 1))), ShapeError, "x0"),
     ("rollout controls wrong horizon", lambda: _rollout()(np.zeros((2, 2)), None, np.zeros((4, 5, 1))), ShapeError, "controls|blocks"),
-    ("rollout blocks complex", lambda: _rollout()(np.zeros((2, 2)), None, np.zeros((4, 3, 1)) + 1j), TypeError, "blocks"),
+    ("rollout controls complex", lambda: _rollout()(np.zeros((2, 2)), None, np.zeros((4, 3, 1)) + 1j), TypeError, "^controls must be real"),
     ("rollout noise complex", lambda: _rollout()(np.zeros((2, 2)), None, np.zeros((4, 3, 1)), np.zeros((2, 3, 1)) + 1j), TypeError, "noise"),
     ("rollout x0 NaN", lambda: _rollout()(np.full((2, 2), np.nan), None, np.zeros((4, 3, 1))), ValueError, "x0"),
     ("rollout noise wrong shape", lambda: _rollout()(np.zeros((2, 2)), None, np.zeros((4, 3, 1)), np.zeros((3, 3, 1))), ShapeError, "noise"),
@@ -219,7 +220,7 @@ SCENARIOS_MPC_SIM: list[Case] = [
     ("simulate x0 wrong size", lambda: _simulate(x0=[0.0]), ShapeError, "x0"),
     ("simulate steps 0", lambda: _simulate(steps=0), ValueError, "steps"),
     ("simulate controller of 2 controls", lambda: _simulate(controller=_Fixed([0.0, 0.0])), ShapeError, "controller.act"),
-    ("simulate controller of complex", lambda: _simulate(controller=_Fixed([1j])), ShapeError, "controller.act"),
+    ("simulate controller of complex", lambda: _simulate(controller=_Fixed([1j])), TypeError, "control of controller.act must be real"),
     ("simulate controller of NaN", lambda: _simulate(controller=_Fixed([np.nan])), ValueError, "controller.act"),
     ("simulate act without info", lambda: _simulate(controller=_Bare()), TypeError, r"\(control, info\)"),
     ("simulate rng missing", lambda: _simulate(rng=None), TypeError, "rng"),
@@ -355,8 +356,15 @@ TABLES = {
     [case for prefix, rows in TABLES.items() for case in _cases(prefix, rows)],
 )
 def test_bad_input_raises_a_clear_error(call, error, pattern) -> None:
-    with pytest.raises(error, match=pattern):
+    with pytest.raises(error, match=_as_word(pattern)):
         call()
+
+
+def _as_word(pattern: str) -> str:
+    """A bare argument name must appear as a word ("m", not the m of "must")."""
+    if re.fullmatch(r"[A-Za-z_]\w*", pattern):
+        return rf"(?<![\w.]){pattern}(?!\w)"
+    return pattern
 
 
 CLI: list[tuple[str, list[str], int, str]] = [
@@ -384,8 +392,6 @@ CLI: list[tuple[str, list[str], int, str]] = [
     [pytest.param(argv, status, pattern, id=f"cli: {case}") for case, argv, status, pattern in CLI],
 )
 def test_bad_command_lines_end_in_one_line_and_a_status(capsys, argv, status, pattern) -> None:
-    import re
-
     from rs3kit.cli import main
 
     try:

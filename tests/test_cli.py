@@ -189,7 +189,7 @@ def test_run_refuses_an_earlier_run_unless_overwrite(tmp_path, capsys) -> None:
 
 
 def test_dask_errors_are_one_line(tmp_path, capsys, monkeypatch) -> None:
-    import distributed
+    distributed = pytest.importorskip("distributed")
 
     monkeypatch.setitem(sys.modules, "distributed", None)  # not installed
     argv = ["reproduce", "table1", "--episodes", "1", "--out", str(tmp_path)]

@@ -8,7 +8,8 @@ compiles). ``RS3KIT_CC`` (or ``CC``) selects the compiler; ``gcc`` by default.
 Loading a shared library runs its code, so the cache is guarded:
 
 - the folder is created ``0700``; one that belongs to another user or that
-  the group or others may write is refused with a :class:`CacheWarning`,
+  the group or others may write (or that lies in such a folder, unless it is
+  sticky like ``/tmp``) is refused with a :class:`CacheWarning`,
   and the process builds its kernels in a private temporary folder instead;
 - a kernel is written ``0600`` under a temporary name and renamed into
   place, so no process ever sees a partial file, and concurrent builds of
@@ -24,6 +25,7 @@ Loading a shared library runs its code, so the cache is guarded:
 
 from __future__ import annotations
 
+import atexit
 import ctypes
 import functools
 import hashlib
@@ -134,17 +136,28 @@ def _unsafe(path: Path) -> str | None:
         return f"{path} is writable by its group or others (mode {stat.S_IMODE(info.st_mode):o})"
     if not os.access(path, os.W_OK | os.X_OK):
         return f"{path} is not writable"
+    # Whoever may rename a parent's entries may swap the whole cache for
+    # theirs: every parent must belong to root or to us, and be writable by
+    # no one else unless sticky (/tmp).
+    for parent in path.resolve().parents:
+        info = parent.stat()
+        if hasattr(os, "getuid") and info.st_uid not in (0, os.getuid()):
+            return f"{path} lies in {parent}, which belongs to another user (uid {info.st_uid})"
+        if info.st_mode & 0o022 and not info.st_mode & stat.S_ISVTX:
+            return f"{path} lies in {parent}, which its group or others may write"
     return None
 
 
 @functools.cache
 def _private_dir() -> Path:
-    """A folder of this process only (``0700``, removed by the OS's cleaning)."""
+    """A folder of this process only (``0700``, removed when the process exits)."""
     try:
-        return Path(tempfile.mkdtemp(prefix="rs3kit-kernels-"))
+        folder = Path(tempfile.mkdtemp(prefix="rs3kit-kernels-"))
     except OSError as error:
         message = f"no usable kernel cache: cannot make a private folder ({error})"
         raise BuildFailure(message) from error
+    atexit.register(shutil.rmtree, folder, ignore_errors=True)
+    return folder
 
 
 @functools.cache
@@ -358,16 +371,22 @@ def load_library(source: str, *, strict: bool) -> ctypes.CDLL:
             message = f"the kernel {target.name} just built fails its check: {problem}"
             raise BuildFailure(message)
 
+    built = False
     if not (target.exists() and _record(target).exists()):
         build()  # new, or left by an rs3kit that kept no record
+        built = True
     else:
         problem = _check(target, key)
         if problem is not None:
             _rebuilding(target, problem)
             build()
+            built = True
     try:
         library = ctypes.CDLL(str(target))
     except OSError as error:
+        if built:  # a fresh build that does not load: a rebuild cannot help
+            message = f"cannot load the kernel {target}: {error}"
+            raise BuildFailure(message) from error
         _rebuilding(target, f"it does not load ({error})")
         build()
         try:

@@ -371,9 +371,9 @@ class CompiledRollout(BatchedRollout):
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray | None]:
         """Validate and lay out the inputs as C-contiguous float64 arrays."""
         controls_array = as_array(
-            controls, "blocks", ndim=3, shape=(None, self.horizon, self.block)
+            controls, "controls", ndim=3, shape=(None, self.horizon, self.block)
         )
-        check_finite(controls_array, "blocks")
+        check_finite(controls_array, "controls")
         x0_array, params_array, noise_array = scenario_inputs(
             self.dynamics, self.horizon, controls_array.shape[0], x0, params, noise
         )

@@ -78,15 +78,15 @@ class SteppedRollout(BatchedRollout):
         self, x0: ArrayLike, params: ArrayLike | None, controls: ArrayLike, noise: ArrayLike | None
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray | None]:
         """Validate the inputs, without copying broadcast policy parameters."""
-        array = real_array(controls, "blocks")
+        array = real_array(controls, "controls")
         if array.ndim != 3 or array.shape[1:] != (self.horizon, self.block):
             message = (
-                f"blocks must have shape (N, {self.horizon}, {self.block}), got {array.shape}"
+                f"controls must have shape (N, {self.horizon}, {self.block}), got {array.shape}"
             )
             raise ShapeError(message)
         # A policy that is not time-indexed passes one block broadcast over
         # the steps (stride 0): check that block once, and keep the view.
-        check_finite(array[:, :1] if array.strides[1] == 0 else array, "blocks")
+        check_finite(array[:, :1] if array.strides[1] == 0 else array, "controls")
         x0_c, params_c, noise_c = scenario_inputs(
             self.dynamics, self.horizon, array.shape[0], x0, params, noise
         )

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -332,6 +331,15 @@ def gaussian_prior(
     ------
     KeyError
         If a name is not one of the model's parameters.
+    TypeError
+        If ``dynamics`` is not a model, a parameter prior is not a
+        ``(mean, variance)`` pair, or a value is not a real number.
+    ValueError
+        If a value is not finite, a variance is negative, the covariance is
+        not positive semi-definite, or a given parameter leaves its domain
+        (:meth:`Dynamics.check_parameters <rs3kit.dynamics.Dynamics.check_parameters>`).
+    ShapeError
+        If ``state_mean``, ``state_covariance`` or ``params`` has the wrong shape.
     """
     parameters = {} if parameters is None else dict(parameters)
     bounds = {} if parameter_lower is None else dict(parameter_lower)
@@ -347,17 +355,22 @@ def gaussian_prior(
         if params is None
         else as_array(params, "params", ndim=1, shape=(dynamics.n_params,), min_size=0)
     )
-    dynamics.check_parameters(base)
     for name, pair in parameters.items():
-        if not isinstance(pair, (tuple, list)) or len(pair) != 2:
+        if isinstance(pair, (str, bytes)) or np.shape(pair) != (2,):
             message = f"parameters[{name!r}] must be a (mean, variance) pair, got {pair!r}"
             raise TypeError(message)
         check_real(pair[0], f"parameters[{name!r}] mean")
         check_real(pair[1], f"parameters[{name!r}] variance", low=0.0)
+    # The values of the estimated parameters in params are placeholders:
+    # check the others (their domains included).
+    given = base.copy()
+    for name in parameters:
+        given[dynamics.parameter_index(name)] = dynamics.nominal_parameters[
+            dynamics.parameter_index(name)
+        ]
+    dynamics.check_parameters(given)
     for name, bound in bounds.items():
-        if not (isinstance(bound, (int, float)) and not math.isnan(bound)):
-            message = f"parameter_lower[{name!r}] must be a number, got {bound!r}"
-            raise ValueError(message)
+        check_real(bound, f"parameter_lower[{name!r}]")
     unknown = [name for name in bounds if name not in parameters]
     if unknown:
         message = f"parameter_lower names parameters that are not estimated: {unknown}"

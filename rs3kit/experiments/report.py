@@ -132,7 +132,15 @@ def write_report(directory: str | Path) -> Path:
     store = ResultStore(folder)
     rows = summarise(store)
     if not rows:
-        message = f"{folder} holds no stored results (done/*.json)"
+        skipped = store.unusable()
+        if skipped:
+            path, why = skipped[0]
+            message = (
+                f"{folder} holds no usable results: {len(skipped)} records in done/ were "
+                f"skipped, for instance {path.name} {why}"
+            )
+        else:
+            message = f"{folder} holds no stored results (done/*.json)"
         raise FileNotFoundError(message)
     table_rows = [
         Table1Row(r.system, r.noise, r.method, r.mean, r.var, r.cvar, r.episodes) for r in rows

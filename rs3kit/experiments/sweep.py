@@ -286,8 +286,19 @@ class ResultStore:
             The task's key.
         result : dict
             What :func:`run_task` returned.
+
+        Raises
+        ------
+        ValueError
+            If the result would not be read back as a valid record (a
+            missing field, a NaN cost, another task's key): the sweep records
+            the task as failed instead of storing it.
         """
         data = {**result, "version": self.version, "config": self.config}
+        problem = _record_problem(data, key, self.version)
+        if problem is not None:
+            message = f"the result of task {key} cannot be stored: it {problem}"
+            raise ValueError(message)
         self._write(self.directory / "done" / f"{key}.json", data)
         (self.directory / "failed" / f"{key}.json").unlink(missing_ok=True)
 
@@ -560,8 +571,13 @@ def run_sweep(
                 store.fail(task.key, task, text, attempts[task.key])
                 failed += 1
             else:
-                store.record(task.key, result)
-                completed += 1
+                try:
+                    store.record(task.key, result)
+                except ValueError as error:
+                    store.fail(task.key, task, str(error), attempts[task.key])
+                    failed += 1
+                else:
+                    completed += 1
             if bar is not None:
                 bar.update(1)
                 bar.set_postfix(completed=completed, failed=failed)

@@ -107,23 +107,17 @@ class NeuralPolicy(Policy):
             message = "the module has no parameters to search over"
             raise ValueError(message)
         self._batched = torch.func.vmap(self._forward)
-        # One state through the module: a network for other sizes fails here,
-        # with the sizes named, not deep inside a batched call later.
+        # One state through the batched law, as act_batch runs it (the
+        # weights as CPU tensors): a network for other sizes fails here, with
+        # the sizes named, not deep inside a rollout later.
         try:
-            with torch.no_grad():
-                out = module(torch.zeros((1, self.nx), dtype=self._dtype))
+            self.act_batch(np.zeros((1, 1, self.nx)), self.initial_parameters()[None])
         except RuntimeError as error:
             message = (
-                f"module must take states of nx={self.nx} entries (a batch (B, {self.nx})): "
+                f"module must map states of nx={self.nx} entries to nu={self.nu} controls: "
                 f"{str(error).splitlines()[0]}"
             )
             raise ShapeError(message) from error
-        if tuple(out.shape) != (1, self.nu):
-            message = (
-                f"module must return nu={self.nu} controls per state, got shape "
-                f"{tuple(out.shape)} for a batch of one"
-            )
-            raise ShapeError(message)
 
     @property
     def parameter_shape(self) -> tuple[int, ...]:

@@ -17,6 +17,7 @@ from rs3kit._validation import (
     check_finite,
     check_positive_int,
     check_std,
+    real_array,
 )
 from rs3kit.costs.base import Cost
 from rs3kit.dynamics.base import Dynamics
@@ -282,11 +283,13 @@ def simulate(
             )
             raise TypeError(message)
         control, info = answer
-        control = np.asarray(control)
-        if control.shape != (plant.nu,) or control.dtype.kind not in "biuf":
+        control = real_array(control, "the control of controller.act")
+        if control.ndim == 0 and plant.nu == 1:
+            control = control.reshape(1)
+        if control.shape != (plant.nu,):
             message = (
-                f"controller.act must return {plant.nu} real controls (shape ({plant.nu},)), "
-                f"got shape {control.shape} of {control.dtype}"
+                f"controller.act must return {plant.nu} controls (shape ({plant.nu},)), "
+                f"got shape {control.shape}"
             )
             raise ShapeError(message)
         if not np.isfinite(control).all():

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import casadi as ca
 
-from rs3kit._validation import check_bound, check_positive_reals
+from rs3kit._validation import check_bound, check_positive_reals, check_real
 from rs3kit.dynamics.symbolic import Integrator, SymbolicDynamics
 
 __all__ = ["CartPole"]
@@ -53,7 +53,7 @@ class CartPole(SymbolicDynamics):
     array([ 0.    ,  0.1951,  0.    , -0.2927])
     """
 
-    positive_parameters = ("gravity", "masscart", "masspole", "length")
+    positive_parameters = ("masscart", "masspole", "length")
 
     def __init__(
         self,
@@ -67,9 +67,8 @@ class CartPole(SymbolicDynamics):
         integrator: Integrator = "euler",
         substeps: int = 1,
     ) -> None:
-        check_positive_reals(
-            gravity=gravity, masscart=masscart, masspole=masspole, length=length
-        )
+        check_positive_reals(masscart=masscart, masspole=masspole, length=length)
+        check_real(gravity, "gravity", low=0.0)
         check_bound(max_force, "max_force")
         super().__init__(
             state_names=("x", "x_dot", "theta", "theta_dot"),

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import casadi as ca
 
-from rs3kit._validation import check_bound, check_positive_reals
+from rs3kit._validation import check_bound, check_positive_reals, check_real
 from rs3kit.dynamics.symbolic import Integrator, SymbolicDynamics
 
 __all__ = ["Pendulum"]
@@ -47,7 +47,7 @@ class Pendulum(SymbolicDynamics):
     array([3.14909265, 0.15      ])
     """
 
-    positive_parameters = ("g", "m", "l")
+    positive_parameters = ("m", "l")
 
     def __init__(
         self,
@@ -61,7 +61,8 @@ class Pendulum(SymbolicDynamics):
         integrator: Integrator = "semi_implicit_euler",
         substeps: int = 1,
     ) -> None:
-        check_positive_reals(g=g, m=m, l=l)
+        check_positive_reals(m=m, l=l)
+        check_real(g, "g", low=0.0)
         check_bound(max_torque, "max_torque")
         if max_speed is not None:
             check_bound(max_speed, "max_speed")

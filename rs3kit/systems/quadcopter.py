@@ -60,7 +60,7 @@ class Quadcopter(SymbolicDynamics):
     True
     """
 
-    positive_parameters = ("mass", "Ixx", "Iyy", "Izz", "gravity")
+    positive_parameters = ("mass", "Ixx", "Iyy", "Izz")
 
     def __init__(
         self,
@@ -77,7 +77,8 @@ class Quadcopter(SymbolicDynamics):
         integrator: Integrator = "rk4",
         substeps: int = 1,
     ) -> None:
-        check_positive_reals(mass=mass, Ixx=Ixx, Iyy=Iyy, Izz=Izz, gravity=gravity)
+        check_positive_reals(mass=mass, Ixx=Ixx, Iyy=Iyy, Izz=Izz)
+        check_real(gravity, "gravity", low=0.0)
         check_real(drag, "drag", low=0.0)
         super().__init__(
             state_names=(

@@ -25,6 +25,11 @@ MODELS = {
 }
 HORIZON = 7
 
+try:
+    build.compiler()
+except CompilationError:  # pragma: no cover - every CI machine has gcc
+    pytest.skip("no C compiler: the kernel cache is not used", allow_module_level=True)
+
 
 def _inputs():
     rng = np.random.default_rng(0)
@@ -149,19 +154,31 @@ def test_a_kernel_that_never_loads_falls_back_to_numpy(cache, monkeypatch) -> No
     def refuse(path, *args, **kwargs):
         raise OSError(f"{path}: cannot open shared object file")
 
-    monkeypatch.setattr(build.ctypes, "CDLL", refuse)
     model, cost = MODELS["a"]
-    with (
-        pytest.warns(CacheWarning, match="does not load"),
-        pytest.raises(CompilationError, match="cannot load the kernel"),
-    ):
+    monkeypatch.setattr(build.ctypes, "CDLL", refuse)
+    # A fresh build that does not load: no rebuild (it cannot help), an error.
+    with pytest.raises(CompilationError, match="cannot load the kernel"):
         compile_rollout(model, cost, HORIZON, backend="c")
+    # A cached kernel that does not load is rebuilt once, then given up on.
     with (
         pytest.warns(CacheWarning, match="does not load"),
         pytest.warns(FallbackWarning, match="cannot load the kernel"),
     ):
         rollout = compile_rollout(model, cost, HORIZON)
     assert rollout.backend == "numpy"
+
+
+def test_a_cache_inside_a_folder_others_may_write_is_refused(tmp_path, monkeypatch) -> None:
+    shared = tmp_path / "shared"
+    shared.mkdir()
+    shared.chmod(0o777)  # writable by all, not sticky: the cache could be swapped
+    monkeypatch.setenv("RS3KIT_CACHE_DIR", str(shared / "cache"))
+    monkeypatch.setattr(build, "_WARNED", set())
+    with pytest.warns(CacheWarning, match="which its group or others may write"):
+        folder = build.cache_dir()
+    assert shared not in folder.parents
+    shared.chmod(0o1777)  # sticky, as /tmp: entries only their owners may rename
+    assert build.cache_dir() == shared / "cache"
 
 
 _BUILD = """
@@ -180,13 +197,18 @@ def test_concurrent_builds_end_with_one_good_kernel(cache) -> None:
     environment = {**os.environ, "RS3KIT_CACHE_DIR": str(cache)}
     workers = [
         subprocess.Popen(
-            [sys.executable, "-c", _BUILD], env=environment, stdout=subprocess.PIPE, text=True
+            [sys.executable, "-c", _BUILD],
+            env=environment,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
         )
         for _ in range(3)
     ]
-    outputs = [worker.communicate(timeout=300)[0] for worker in workers]
+    results = [worker.communicate(timeout=300) for worker in workers]
     assert [worker.returncode for worker in workers] == [0, 0, 0]
-    assert len(set(outputs)) == 1
+    assert len({out for out, _ in results}) == 1
+    assert all("Warning" not in err for _, err in results), [err for _, err in results]
     kernel = _kernel(cache)
     assert build._check(kernel, kernel.stem.removeprefix("kernel-")) is None
     assert not list(cache.glob(".*.tmp"))
