@@ -58,8 +58,11 @@ def plot_trajectories(
         for i in range(len(state_names)):
             axes[i].plot(time, trajectory.states[:, i], color="C0", alpha=0.3, lw=0.8)
         for j in range(len(control_names)):
+            # Control k holds over [t_k, t_k+1): repeat the last one at the end
+            # so that its interval is drawn too.
+            held = np.append(trajectory.controls[:, j], trajectory.controls[-1:, j])
             axes[len(state_names) + j].step(
-                time[:-1], trajectory.controls[:, j], where="post", color="C1", alpha=0.3, lw=0.8
+                time, held, where="post", color="C1", alpha=0.3, lw=0.8
             )
     for axis, name in zip(axes, names, strict=True):
         axis.set_ylabel(name)

@@ -166,11 +166,11 @@ def test_trajectories_show_every_state_and_control_over_time(tmp_path, saved) ->
     lines = axes[2].get_lines()
     assert len(lines) == len(trajectories)
     for line, trajectory in zip(lines, trajectories, strict=True):
-        # u_k is held from k dt on: a post step starting at each k dt.
+        # u_k is held over [k dt, (k+1) dt): a post step from each k dt, the
+        # last one drawn to the end of the episode.
         assert line.get_drawstyle() == "steps-post"
-        np.testing.assert_allclose(
-            line.get_xydata(), np.column_stack([time[:-1], trajectory.controls[:, 0]]), rtol=1e-15
-        )
+        held = np.append(trajectory.controls[:, 0], trajectory.controls[-1, 0])
+        np.testing.assert_allclose(line.get_xydata(), np.column_stack([time, held]), rtol=1e-15)
 
 
 def test_one_signal_gets_one_panel(tmp_path, saved) -> None:
@@ -181,8 +181,9 @@ def test_one_signal_gets_one_panel(tmp_path, saved) -> None:
     )
     (axis,) = _only_figure(saved).get_axes()
     assert axis.get_ylabel() == "u"
+    held = np.append(trajectory.controls[:, 0], trajectory.controls[-1, 0])
     np.testing.assert_array_equal(
-        axis.get_lines()[0].get_xydata(), np.column_stack([np.arange(5), trajectory.controls])
+        axis.get_lines()[0].get_xydata(), np.column_stack([np.arange(6), held])
     )
 
 
