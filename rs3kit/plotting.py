@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike
 
+from rs3kit._validation import as_array
 from rs3kit.sim import Trajectory
 
 __all__ = ["plot_belief", "plot_cost_histogram", "plot_risk_measures", "plot_trajectories"]
@@ -168,10 +169,14 @@ def plot_cost_histogram(costs: ArrayLike, path: str | Path, *, gamma: float = 0.
     from rs3kit.risk import CVaR, VaR
 
     plt = _pyplot()
-    values = np.asarray(costs, dtype=np.float64)
+    values = as_array(costs, "costs", ndim=1)
     finite = values[np.isfinite(values)]
     figure, axis = plt.subplots(figsize=(6, 3.5))
-    axis.hist(finite, bins=min(30, max(5, finite.size // 2)), density=True, color="C0", alpha=0.5)
+    if finite.size:
+        bins = min(30, max(5, finite.size // 2))
+        axis.hist(finite, bins=bins, density=True, color="C0", alpha=0.5)
+    else:  # every episode diverged: nothing to bin, the legend says why
+        axis.text(0.5, 0.5, "no finite episode cost", ha="center", transform=axis.transAxes)
     if finite.size > 1 and np.ptp(finite) > 0:
         grid = np.linspace(finite.min(), finite.max(), 200)
         axis.plot(grid, gaussian_kde(finite)(grid), color="C0")

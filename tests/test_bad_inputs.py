@@ -245,8 +245,19 @@ EXPERIMENTS: list[Case] = [
     ("bootstrap complex costs", lambda: bootstrap_interval(np.array([1.0 + 1j]), np.mean), TypeError, "costs"),
     ("pendulum_setup complex noise", lambda: pendulum_setup(1 + 1j), TypeError, "noise"),
     ("cartpole_setup text noise", lambda: cartpole_setup("1.0"), TypeError, "noise"),
+    ("histogram of complex costs", lambda: _histogram(np.array([1.0 + 1j])), TypeError, "costs"),
+    ("histogram of no costs", lambda: _histogram(np.array([])), ShapeError, "costs"),
     ("bootstrap level 0", lambda: bootstrap_interval(np.ones(3), np.mean, level=0.0), ValueError, "level"),
 ]
+
+
+def _histogram(costs):
+    import tempfile
+
+    from rs3kit.plotting import plot_cost_histogram
+
+    with tempfile.TemporaryDirectory() as folder:
+        return plot_cost_histogram(costs, f"{folder}/h.png", gamma=0.9)
 
 
 def _neural(inputs: int, outputs: int = 1):

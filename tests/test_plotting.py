@@ -400,3 +400,14 @@ def test_risk_measures_figure_marks_mean_var_and_cvar(tmp_path, saved, gamma) ->
     assert skewed[0] == pytest.approx(normal[0], abs=0.03)
     assert skewed[2] > normal[2] + 0.1
     assert heavy[2] - normal[2] > 3 * (heavy[1] - normal[1])
+
+
+def test_cost_histogram_of_only_diverged_episodes_says_so(tmp_path, saved) -> None:
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # numpy once warned dividing an empty histogram
+        plot_cost_histogram(np.array([np.inf, np.inf, np.inf]), tmp_path / "h.png", gamma=0.9)
+    (axis,) = _only_figure(saved).get_axes()
+    assert [text.get_text() for text in axis.texts] == ["no finite episode cost"]
+    assert all("inf" in text.get_text() for text in axis.get_legend().get_texts())
