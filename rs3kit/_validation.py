@@ -186,10 +186,8 @@ def _real_scalar(value: object, name: str) -> float:
     """
     if isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "iuf":
         return float(value)
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (numbers.Real, np.number)):
-        message = f"{name} must be a real number, got {type(value).__name__}"
-        raise TypeError(message)
-    if isinstance(value, np.complexfloating):
+    real = isinstance(value, (numbers.Real, np.integer, np.floating))
+    if not real or isinstance(value, (bool, np.bool_)):
         message = f"{name} must be a real number, got {type(value).__name__}"
         raise TypeError(message)
     return float(value)
