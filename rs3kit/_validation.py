@@ -15,10 +15,12 @@ from numpy.typing import ArrayLike, NDArray
 from rs3kit.exceptions import ShapeError
 
 __all__ = [
+    "NOISE_MODELS",
     "as_array",
     "check_covariance",
     "check_finite",
     "check_no_nan",
+    "check_noise_model",
     "check_positive_int",
     "check_real",
     "check_std",
@@ -31,6 +33,12 @@ FloatArray = NDArray[np.float64]
 # Tolerance on the sum of probability weights: weights that sum to 1 within
 # this absolute tolerance are accepted (and used as given).
 WEIGHT_SUM_ATOL = 1e-9
+
+#: Where additive control noise enters, relative to the control bounds:
+#: ``"clipped"`` applies ``clip(u + w)`` (the noise stays inside the bounds);
+#: ``"unclipped"`` applies ``clip(u) + w`` (the noise adds to the bounded
+#: control and may carry it past the bounds).
+NOISE_MODELS: tuple[str, ...] = ("clipped", "unclipped")
 
 
 def real_array(value: ArrayLike, name: str) -> FloatArray:
@@ -568,3 +576,32 @@ def check_std(value: ArrayLike | None, size: int | None, name: str) -> FloatArra
         message = f"{name} must be non-negative"
         raise ValueError(message)
     return array
+
+
+def check_noise_model(value: object, name: str = "noise_model") -> str:
+    """Check a noise model name: one of :data:`NOISE_MODELS`.
+
+    Parameters
+    ----------
+    value : object
+        The name.
+    name : str, default "noise_model"
+        The argument's name, used in error messages.
+
+    Returns
+    -------
+    str
+        ``value``.
+
+    Raises
+    ------
+    ValueError
+        If ``value`` is not ``"clipped"`` or ``"unclipped"``.
+    """
+    if not isinstance(value, str) or value not in NOISE_MODELS:
+        message = (
+            f"{name} must be 'clipped' (the plant applies clip(u + w)) or 'unclipped' "
+            f"(clip(u) + w), got {value!r}"
+        )
+        raise ValueError(message)
+    return value

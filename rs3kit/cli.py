@@ -18,10 +18,12 @@ import time
 from collections.abc import Sequence
 from dataclasses import asdict
 from pathlib import Path
-from typing import NoReturn
+from typing import Any, NoReturn
 
 from rs3kit import __version__
+from rs3kit._validation import NOISE_MODELS
 from rs3kit.experiments.belief import BELIEF_SETUPS
+from rs3kit.experiments.settings import DEFAULT_SETTINGS, PACKAGED
 
 BELIEF_NAMES = tuple(BELIEF_SETUPS)
 
@@ -69,6 +71,33 @@ def _level(text: str) -> float:
 def _address(text: str) -> str:
     if not re.fullmatch(r"([a-z][a-z0-9+]*://)?(\[[0-9a-fA-F:.]+\]|[^\s:/\[\]]+):\d{1,5}", text):
         message = f"must be an address [PROTOCOL://]HOST:PORT (tcp://10.0.0.5:8786), got {text!r}"
+        raise argparse.ArgumentTypeError(message)
+    return text
+
+
+def _settings(text: str) -> str:
+    if text in PACKAGED or Path(text).is_file():
+        return text
+    message = f"{text!r} is neither packaged settings ({', '.join(PACKAGED)}) nor a file"
+    raise argparse.ArgumentTypeError(message)
+
+
+def _positive_float(text: str) -> float:
+    value = _non_negative(text)
+    if value == 0:
+        message = f"must be positive, got {text!r}"
+        raise argparse.ArgumentTypeError(message)
+    return value
+
+
+def _storage(text: str) -> str:
+    prefix = "sqlite:///"
+    if not text.startswith(prefix) or len(text) == len(prefix):
+        message = f"must be sqlite:///FILE, got {text!r}"
+        raise argparse.ArgumentTypeError(message)
+    folder = Path(text.removeprefix(prefix)).parent
+    if not folder.is_dir():
+        message = f"the folder {folder} of {text!r} does not exist"
         raise argparse.ArgumentTypeError(message)
     return text
 
@@ -125,6 +154,13 @@ def _parser() -> argparse.ArgumentParser:
         default=Path("rs3kit-output"),
         help="output folder (default rs3kit-output)",
     )
+    _setting_arguments(run)
+    run.add_argument(
+        "--policy",
+        choices=("open_loop", "linear_feedback"),
+        default="open_loop",
+        help="policy class (default open_loop, the paper's)",
+    )
     run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     run.add_argument(
         "--overwrite",
@@ -158,6 +194,7 @@ def _parser() -> argparse.ArgumentParser:
         help="first episode seed (default 1000 for table1, 2000 for belief)",
     )
     reproduce.add_argument("--out", type=Path, default=Path("rs3kit-output"), help="output folder")
+    _setting_arguments(reproduce)
     where = reproduce.add_mutually_exclusive_group()
     where.add_argument(
         "--workers",
@@ -172,13 +209,74 @@ def _parser() -> argparse.ArgumentParser:
         default=None,
         help="table1: run the episodes on a running Dask scheduler, tcp://HOST:PORT",
     )
+    tune = commands.add_parser(
+        "tune",
+        help="tune a Table 1 controller with Optuna, inside the real-time budget",
+        description=(
+            "Tune one cell (SYSTEM, --noise, --policy) with Optuna's TPE sampler on the "
+            "tuning seeds (5000 and up): the objective is CVaR(0.9) of the episode costs, "
+            "episodes are pruning steps (median pruner), and a trial whose warm step "
+            "exceeds the model's time step (one thread) is infeasible. The study lives in "
+            "--storage and resumes when the command runs again. --report prints the best "
+            "trials and writes Optuna's plots; --export writes a settings file from the "
+            "best trial of every study. Needs pip install 'rs3kit[tune]'."
+        ),
+    )
+    tune.add_argument("system", nargs="?", choices=("pendulum", "cartpole"), default=None)
+    tune.add_argument("--noise", type=_non_negative, default=None, help="control-noise std s")
+    tune.add_argument(
+        "--policy", choices=("open_loop", "linear_feedback"), default="open_loop"
+    )
+    tune.add_argument(
+        "--noise-model",
+        choices=NOISE_MODELS,
+        default=None,
+        help=f"the plant's noise model (default: the {DEFAULT_SETTINGS} settings')",
+    )
+    tune.add_argument("--trials", type=_positive_int, default=20, help="trials to add (20)")
+    tune.add_argument(
+        "--episodes", type=_positive_int, default=10, help="tuning episodes per trial (10)"
+    )
+    tune.add_argument(
+        "--seed", type=_seed, default=5000, help="first tuning seed (default 5000)"
+    )
+    tune.add_argument(
+        "--budget-ms",
+        type=_positive_float,
+        default=None,
+        help="warm-step budget in ms (default: the model's time step)",
+    )
+    tune.add_argument(
+        "--storage",
+        type=_storage,
+        required=True,
+        metavar="sqlite:///FILE",
+        help="the Optuna storage (an SQLite file; created if missing)",
+    )
+    tune.add_argument("--study", default=None, help="study name (default SYSTEM-S-POLICY-MODEL)")
+    what = tune.add_mutually_exclusive_group()
+    what.add_argument(
+        "--report", action="store_true", help="print the best trials and write the plots"
+    )
+    what.add_argument(
+        "--export",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="write a settings TOML from the best feasible trial of every study",
+    )
+    tune.add_argument(
+        "--out", type=Path, default=Path("rs3kit-output"), help="--report: folder of the plots"
+    )
     report = commands.add_parser(
         "report",
         help="the table, intervals and histograms of a stored sweep",
         description="Write DIR/report.md (the table with bootstrap intervals, cost "
         "histograms) from the per-episode results stored by `rs3kit reproduce table1 --out`.",
     )
-    report.add_argument("directory", type=Path, help="the sweep's folder (OUT/table1)")
+    report.add_argument(
+        "directory", type=Path, help="the sweep's folder (OUT/table1/SETTINGS-NOISE_MODEL)"
+    )
     demo = commands.add_parser(
         "demo",
         help="minimise the CVaR and the mean of (u - xi)^2, xi ~ Exponential(1)",
@@ -189,6 +287,25 @@ def _parser() -> argparse.ArgumentParser:
         "--gamma", type=_level, default=0.9, help="CVaR level in [0, 1) (default 0.9)"
     )
     return parser
+
+
+def _setting_arguments(command: argparse.ArgumentParser) -> None:
+    """The ``--settings`` and ``--noise-model`` options of ``run`` and ``reproduce``."""
+    command.add_argument(
+        "--settings",
+        type=_settings,
+        default=DEFAULT_SETTINGS,
+        metavar="NAME|FILE",
+        help=f"controller settings: {' or '.join(PACKAGED)} (packaged) or a TOML file "
+        f"(default {DEFAULT_SETTINGS})",
+    )
+    command.add_argument(
+        "--noise-model",
+        choices=NOISE_MODELS,
+        default=None,
+        help="where the plant's control noise enters: clipped, clip(u + w), or "
+        "unclipped, clip(u) + w (default: the settings file's)",
+    )
 
 
 def _prepare(out: Path) -> None:
@@ -218,9 +335,11 @@ def _run(args: argparse.Namespace) -> int:
     """The ``run`` command."""
     from dataclasses import replace
 
-    from rs3kit.experiments import RISKS, cartpole_setup, pendulum_setup, run_setup
+    from rs3kit.experiments import RISKS, load_settings, run_setup
 
-    setup = (pendulum_setup if args.system == "pendulum" else cartpole_setup)(args.noise)
+    setup = load_settings(args.settings).setup(
+        args.system, args.noise, args.policy, noise_model=args.noise_model
+    )
     if args.steps is not None:
         setup = replace(setup, steps=args.steps)
     earlier = _earlier_run(args.out)
@@ -243,8 +362,9 @@ def _run(args: argparse.Namespace) -> int:
     solve_times = [t.solve_times for t in trajectories]
     per_step_ms = 1e3 * float(sum(s.sum() for s in solve_times) / sum(s.size for s in solve_times))
     print(
-        f"RS3 MPC on {setup.system}: noise s = {setup.noise}, "
-        f"{args.episodes} episodes of {setup.steps} steps, risk {args.risk}"
+        f"RS3 MPC on {setup.system}: noise s = {setup.noise} ({setup.noise_model}), "
+        f"{args.episodes} episodes of {setup.steps} steps, risk {args.risk}, "
+        f"{setup.policy.replace('_', '-')} policy, settings {args.settings}"
     )
     print(f"{'mean':>10}{'VaR 0.9':>10}{'CVaR 0.9':>10}{'ms/step':>10}{'wall s':>9}")
     print(
@@ -263,6 +383,7 @@ def _run(args: argparse.Namespace) -> int:
         "wall_time_s": wall,
         "ms_per_step": per_step_ms,
         "risk": args.risk,
+        "settings": str(args.settings),
         "seeds": evaluation.seeds.tolist(),
         "config": json.loads(json.dumps(asdict(setup), default=repr)),
     }
@@ -350,16 +471,27 @@ def _reproduce(args: argparse.Namespace) -> int:
 
     from contextlib import nullcontext
 
-    from rs3kit.experiments import PAPER_TABLE1, Table1Row, format_table1
+    from rs3kit.experiments import PAPER_TABLE1, Table1Row, format_table1, load_settings
     from rs3kit.experiments.report import summarise, write_report
     from rs3kit.experiments.sweep import ResultStore, dask_executor, run_sweep, table1_tasks
 
     episodes = args.episodes or (10 if args.quick else 50)
     seed = 1000 if args.seed is None else args.seed
+    settings = load_settings(args.settings)
+    noise_model = args.noise_model or settings.noise_model
     _prepare(args.out)
-    folder = args.out / "table1"
-    tasks = table1_tasks(episodes, seed=seed)
-    store = ResultStore(folder, {"sweep": "table1", "episodes": episodes, "seed": seed})
+    folder = args.out / "table1" / f"{Path(args.settings).stem}-{noise_model}"
+    tasks = table1_tasks(episodes, seed=seed, settings=args.settings, noise_model=noise_model)
+    store = ResultStore(
+        folder,
+        {
+            "sweep": "table1",
+            "episodes": episodes,
+            "seed": seed,
+            "settings": str(args.settings),
+            "noise_model": noise_model,
+        },
+    )
     start = time.perf_counter()
     where = (
         dask_executor(workers=args.workers, scheduler=args.scheduler)
@@ -376,16 +508,76 @@ def _reproduce(args: argparse.Namespace) -> int:
         for method, by_noise in table.items():
             for noise, (mean, var, cvar) in by_noise.items():
                 rows.append(Table1Row(system, noise, f"{method} (paper)", mean, var, cvar, 0))
-    print(f"Table 1: episode costs over {episodes} seeded episodes per setting (noise std s)")
+    print(
+        f"Table 1: episode costs over {episodes} seeded episodes per setting (noise std s), "
+        f"settings {args.settings}, {noise_model} noise"
+    )
     print(format_table1(rows))
     print(
         f"{summary.completed} episodes run, {summary.skipped} already stored, "
         f"{summary.failed} failed; wall time {time.perf_counter() - start:.0f} s"
     )
-    (args.out / "table1.json").write_text(json.dumps([as_dict(row) for row in rows], indent=2))
+    (folder / "table1.json").write_text(json.dumps([as_dict(row) for row in rows], indent=2))
     write_report(folder)
-    print(f"wrote {args.out / 'table1.json'} and {folder / 'report.md'}")
+    print(f"wrote {folder / 'table1.json'} and {folder / 'report.md'}")
     return 0 if summary.failed == 0 else 1
+
+
+def _tune(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+    """The ``tune`` command."""
+    from rs3kit.experiments import (
+        TuningStudy,
+        export_settings,
+        load_settings,
+        settings_toml,
+        tune,
+        tuning_report,
+    )
+
+    studies = None if args.study is None else [args.study]
+    if args.report:
+        print(tuning_report(args.storage, args.out, studies=studies))
+        print(f"wrote the plots to {args.out}")
+        return 0
+    noise_model = args.noise_model or load_settings(DEFAULT_SETTINGS).noise_model
+    if args.export is not None:
+        settings = export_settings(args.storage, noise_model=noise_model, studies=studies)
+        args.export.write_text(settings_toml(settings))
+        print(f"wrote {len(settings.cells)} tuned cells to {args.export}")
+        return 0
+    if args.system is None or args.noise is None:
+        parser.error("tune needs SYSTEM and --noise (or --report or --export)")
+    study = TuningStudy(
+        args.system,
+        args.noise,
+        args.policy,
+        noise_model,
+        args.episodes,
+        seed=args.seed,
+        budget_ms=args.budget_ms,
+    )
+    name = args.study or study.name
+    print(
+        f"tuning {name}: {args.trials} trials of {args.episodes} episodes (seeds from "
+        f"{args.seed}), warm-step budget {study.budget_ms:g} ms, storage {args.storage}"
+    )
+
+    def show(_: Any, trial: Any) -> None:
+        warm = trial.user_attrs.get("warm_step_ms", math.nan)
+        state = trial.state.name.lower()
+        if trial.user_attrs.get("feasible") is False:
+            state = "infeasible"
+        shown = "" if trial.value is None else f"CVaR {trial.value:8.2f}"
+        print(f"trial {trial.number:4d} {state:<10} {shown:<14} warm step {warm:7.2f} ms")
+        sys.stdout.flush()
+
+    result = tune(study, args.trials, args.storage, name=name, callback=show)
+    states = [t.state.name for t in result.trials]
+    print(
+        f"study {name}: {len(states)} trials stored ({states.count('COMPLETE')} complete, "
+        f"{states.count('PRUNED')} pruned)"
+    )
+    return 0
 
 
 def _report(args: argparse.Namespace) -> int:
@@ -455,11 +647,17 @@ def _dispatch(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
                 f"reproduce belief needs NAME, one of {', '.join(BELIEF_NAMES)} or all "
                 f"(got {args.name!r})"
             )
+        if args.experiment == "belief" and (
+            args.settings != DEFAULT_SETTINGS or args.noise_model is not None
+        ):
+            parser.error("--settings and --noise-model are options of reproduce table1")
         if args.experiment == "table1" and args.name is not None:
             parser.error(f"reproduce table1 takes no NAME (got {args.name!r})")
         return _reproduce(args)
     if args.command == "report":
         return _report(args)
+    if args.command == "tune":
+        return _tune(parser, args)
     return _demo(args)
 
 

@@ -14,6 +14,7 @@ from rs3kit._validation import (
     check_cost_dimensions,
     check_finite,
     check_model_dimensions,
+    check_noise_model,
     check_positive_int,
 )
 from rs3kit.compile import KernelIteration, Rollout, compile_rollout, kernel_iteration
@@ -189,8 +190,9 @@ class RS3Controller:
     rollout : Rollout, optional
         The batched rollout to score candidates with (anything that follows
         the :class:`~rs3kit.compile.Rollout` protocol, with the policy's
-        horizon); by default ``compile_rollout(dynamics, cost,
-        policy.horizon, policy=policy)``, the fastest built-in.
+        horizon and the scenario source's ``noise_model``); by default
+        ``compile_rollout(dynamics, cost, policy.horizon, policy=policy,
+        noise_model=scenarios.noise_model)``, the fastest built-in.
     callback : callable, optional
         Called with a :class:`~rs3kit.search.SearchIteration` after every
         search iteration of every solve.
@@ -204,8 +206,8 @@ class RS3Controller:
         If the dimensions of the model, policy, distribution or rollout
         disagree.
     ValueError
-        If ``steps_per_solve`` exceeds the horizon or the rollout's horizon
-        is not the policy's.
+        If ``steps_per_solve`` exceeds the horizon, or the rollout's horizon
+        or noise model is not the policy's or the scenario source's.
 
     Examples
     --------
@@ -284,8 +286,13 @@ class RS3Controller:
                 f"horizon {policy.horizon}"
             )
             raise ValueError(message)
+        noise_model = check_noise_model(
+            getattr(scenarios, "noise_model", "clipped"), "scenarios.noise_model"
+        )
         if rollout is None:
-            rollout = compile_rollout(dynamics, cost, policy.horizon, policy=policy)
+            rollout = compile_rollout(
+                dynamics, cost, policy.horizon, policy=policy, noise_model=noise_model
+            )
         elif not isinstance(rollout, Rollout):
             message = (
                 "rollout must follow the Rollout protocol (a call (x0, params, blocks, "
@@ -298,6 +305,13 @@ class RS3Controller:
             )
             raise ValueError(message)
         check_model_dimensions("rollout", rollout, dynamics)
+        if getattr(rollout, "noise_model", "clipped") != noise_model:
+            message = (
+                f"the rollout's noise_model {getattr(rollout, 'noise_model', 'clipped')!r} is "
+                f"not the scenario source's {noise_model!r}: compile it with "
+                f"compile_rollout(..., noise_model={noise_model!r})"
+            )
+            raise ValueError(message)
         self.dynamics = dynamics
         self.cost = cost
         self.policy = policy

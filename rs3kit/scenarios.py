@@ -8,10 +8,18 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rs3kit._validation import as_array, check_finite, check_positive_int, check_std
+from rs3kit._validation import (
+    NOISE_MODELS,
+    as_array,
+    check_finite,
+    check_noise_model,
+    check_positive_int,
+    check_std,
+)
 from rs3kit.estimation.base import Estimator
 
 __all__ = [
+    "NOISE_MODELS",
     "BeliefScenarios",
     "ControlNoise",
     "GaussianNoiseScenarios",
@@ -51,7 +59,17 @@ class ScenarioSource(ABC):
     estimate. The estimators of a later layer (particle filters) implement
     it from their belief; :class:`ControlNoise` is the known-state source of
     the paper's comparison experiments.
+
+    Attributes
+    ----------
+    noise_model : {"clipped", "unclipped"}
+        Where the scenarios' control noise ``w`` enters: ``"clipped"``
+        (the default) applies ``clip(u + w)``, ``"unclipped"`` applies
+        ``clip(u) + w``. :class:`~rs3kit.RS3Controller` compiles its rollout
+        with it; the plant's (:func:`~rs3kit.sim.simulate`) should agree.
     """
+
+    noise_model: str = "clipped"
 
     @abstractmethod
     def sample(
@@ -176,6 +194,9 @@ class ControlNoise(GaussianNoiseScenarios):
         Standard deviation of the additive control noise, ``>= 0``.
     params : array_like of shape (n_params,)
         The model parameters of every scenario (the controller's model).
+    noise_model : {"clipped", "unclipped"}, default "clipped"
+        Where the noise enters: ``clip(u + w)`` or ``clip(u) + w`` (see
+        :class:`ScenarioSource`).
 
     Examples
     --------
@@ -185,7 +206,8 @@ class ControlNoise(GaussianNoiseScenarios):
     (8, 5, 1)
     """
 
-    def __init__(self, std: ArrayLike, params: ArrayLike) -> None:
+    def __init__(self, std: ArrayLike, params: ArrayLike, *, noise_model: str = "clipped") -> None:
+        self.noise_model = check_noise_model(noise_model)
         self.std = check_std(std, None, "std")
         self.params = as_array(params, "params", ndim=1, shape=(None,), min_size=0).copy()
         check_finite(self.params, "params")
@@ -239,6 +261,8 @@ class BeliefScenarios(GaussianNoiseScenarios):
         ``update``).
     std : array_like of shape (nu,)
         Standard deviation of the additive control noise (zeros for none).
+    noise_model : {"clipped", "unclipped"}, default "clipped"
+        Where the noise enters (see :class:`ScenarioSource`).
 
     Examples
     --------
@@ -252,7 +276,10 @@ class BeliefScenarios(GaussianNoiseScenarios):
     (8, 2)
     """
 
-    def __init__(self, estimator: Estimator, std: ArrayLike) -> None:
+    def __init__(
+        self, estimator: Estimator, std: ArrayLike, *, noise_model: str = "clipped"
+    ) -> None:
+        self.noise_model = check_noise_model(noise_model)
         if not isinstance(estimator, Estimator):
             message = f"estimator must be an Estimator, got {type(estimator).__name__}"
             raise TypeError(message)

@@ -17,6 +17,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
+from rs3kit._validation import check_noise_model
 from rs3kit.costs.symbolic import SymbolicCost
 from rs3kit.dynamics.symbolic import SymbolicDynamics
 from rs3kit.exceptions import CompilationError, ShapeError
@@ -318,13 +319,18 @@ def _clip(u: ca.SX, lower: FloatArray, upper: FloatArray) -> ca.SX:
     return clipped
 
 
-def step_function(dynamics: SymbolicDynamics) -> ca.Function:
+def step_function(dynamics: SymbolicDynamics, *, clip: bool = True) -> ca.Function:
     """The one-step map ``x_next = F(x, clip(u), p)`` as a CasADi function.
 
     Parameters
     ----------
     dynamics : SymbolicDynamics
         The model.
+    clip : bool, default True
+        Clip the control to the model's bounds first; ``False`` gives
+        ``F(x, u, p)`` for controls that are already where they should be
+        (clipped by the caller, or carried past the bounds on purpose by
+        unclipped noise).
 
     Returns
     -------
@@ -335,28 +341,34 @@ def step_function(dynamics: SymbolicDynamics) -> ca.Function:
     x = ca.SX.sym("x", dynamics.nx)
     u = ca.SX.sym("u", dynamics.nu)
     p = ca.SX.sym("p", dynamics.n_params)
-    applied = _clip(u, dynamics.control_lower, dynamics.control_upper)
+    applied = _clip(u, dynamics.control_lower, dynamics.control_upper) if clip else u
     return _function("step", [x, u, p], [dynamics.symbolic_step(x, applied, p)])
 
 
-def step_program(dynamics: SymbolicDynamics) -> Program:
+def step_program(dynamics: SymbolicDynamics, *, clip: bool = True) -> Program:
     """The program of :func:`step_function`.
 
     Parameters
     ----------
     dynamics : SymbolicDynamics
         The model.
+    clip : bool, default True
+        As for :func:`step_function`.
 
     Returns
     -------
     Program
         Inputs ``(x, u, p)``, output ``x_next``.
     """
-    return Program.from_function(step_function(dynamics))
+    return Program.from_function(step_function(dynamics, clip=clip))
 
 
 def rollout_programs(
-    dynamics: SymbolicDynamics, cost: SymbolicCost, policy: SymbolicPolicy | None = None
+    dynamics: SymbolicDynamics,
+    cost: SymbolicCost,
+    policy: SymbolicPolicy | None = None,
+    *,
+    noise_model: str = "clipped",
 ) -> tuple[Program, Program]:
     """The stage and terminal programs of a closed-loop rollout.
 
@@ -368,14 +380,16 @@ def rollout_programs(
         The trajectory cost.
     policy : SymbolicPolicy, optional
         The control law ``pi(x, eta_t)``; open loop (``u = eta_t``) by default.
+    noise_model : {"clipped", "unclipped"}, default "clipped"
+        Where the noise enters: the applied control is
+        ``u = clip(pi(x, eta_t) + w)`` or ``u = clip(pi(x, eta_t)) + w``.
 
     Returns
     -------
     stage : Program
         Inputs ``(x, eta_t, w, p)`` -- state, the policy's parameters at this
         step, additive noise, parameters; outputs ``(x_next, l, u)`` with the
-        applied control ``u = clip(pi(x, eta_t) + w)`` and the stage cost
-        ``l(x, u)``.
+        applied control ``u`` and the stage cost ``l(x, u)``.
     terminal : Program
         Inputs ``(x, p)``, output the terminal cost ``g(x)``.
 
@@ -392,7 +406,11 @@ def rollout_programs(
     if planned.shape != (dynamics.nu, 1):
         message = f"the policy's control must be an SX column of {dynamics.nu}, got {planned.shape}"
         raise ShapeError(message)
-    applied = _clip(planned + w, dynamics.control_lower, dynamics.control_upper)
+    lower, upper = dynamics.control_lower, dynamics.control_upper
+    if check_noise_model(noise_model) == "clipped":
+        applied = _clip(planned + w, lower, upper)
+    else:
+        applied = _clip(planned, lower, upper) + w
     running = ca.SX(cost.symbolic_running(x, applied))
     terminal = ca.SX(cost.symbolic_terminal(x))
     for name, value in (("running", running), ("terminal", terminal)):

@@ -41,7 +41,9 @@ class Rollout(Protocol):
     :class:`~rs3kit.RS3Controller` (``rollout=``). It must be a
     deterministic function of its inputs (disturbances are inputs), and
     apply ``u_t = clip(pi(x_t, eta_t) + w_t)`` with the model's control
-    bounds. :func:`~rs3kit.compile.compile_rollout` builds the fastest
+    bounds, or ``u_t = clip(pi(x_t, eta_t)) + w_t`` when it has an
+    attribute ``noise_model = "unclipped"`` (the controller checks that it
+    is its scenario source's). :func:`~rs3kit.compile.compile_rollout` builds the fastest
     built-in that applies: the fused C kernel
     (:class:`~rs3kit.compile.CompiledRollout`, a symbolic model, cost and
     policy) or the stepped one (:class:`~rs3kit.compile.SteppedRollout`,

@@ -16,6 +16,7 @@ from rs3kit._validation import (
     check_cost_dimensions,
     check_finite,
     check_model_dimensions,
+    check_noise_model,
     check_positive_int,
     real_array,
 )
@@ -190,7 +191,7 @@ class BatchedRollout(ABC):
     """What the built-in rollouts share: the validated call and the record path.
 
     Subclasses set ``dynamics``, ``cost``, ``horizon``, ``policy``, ``nx``,
-    ``nu`` and ``block`` and implement ``_run``; :meth:`__call__` returns
+    ``nu``, ``block`` and ``noise_model`` and implement ``_run``; :meth:`__call__` returns
     the costs, :meth:`trajectories` the states and controls too (the
     :class:`~rs3kit.compile.RecordingRollout` protocol).
     """
@@ -202,6 +203,7 @@ class BatchedRollout(ABC):
     nx: int
     nu: int
     block: int
+    noise_model: str
 
     @abstractmethod
     def _run(
@@ -316,6 +318,8 @@ class CompiledRollout(BatchedRollout):
     dtype : {"float64", "float32"}, default "float64"
         What the C kernel computes in (inputs are converted, costs and
         trajectories returned as float64).
+    noise_model : {"clipped", "unclipped"}, default "clipped"
+        Where the noise enters the stage program (see :func:`compile_rollout`).
 
     Attributes
     ----------
@@ -336,7 +340,9 @@ class CompiledRollout(BatchedRollout):
         num_threads: int | None,
         policy: SymbolicPolicy | None = None,
         dtype: str = "float64",
+        noise_model: str = "clipped",
     ) -> None:
+        self.noise_model = noise_model
         self.dynamics = dynamics
         self.cost = cost
         self.horizon = horizon
@@ -461,6 +467,7 @@ def compile_rollout(
     policy: Policy | None = None,
     stepped: bool = False,
     dtype: str = "float64",
+    noise_model: str = "clipped",
 ) -> RecordingRollout:
     """Build the fastest batched rollout of a model, a cost and a policy.
 
@@ -523,6 +530,13 @@ def compile_rollout(
         error; ``"auto"`` without a compiler falls back to the float64 numpy
         backend, with the warning), and the controller's in-kernel
         iteration is float64 only (a float32 rollout draws with numpy).
+    noise_model : {"clipped", "unclipped"}, default "clipped"
+        Where the noise ``w_t`` enters: ``u_t = clip(pi(x_t, eta_t) + w_t)``
+        (the noise stays inside the bounds) or ``u_t = clip(pi(x_t, eta_t))
+        + w_t`` (it adds to the bounded control, as a disturbance after the
+        actuator's limit would). It must be the scenario source's
+        (:attr:`~rs3kit.scenarios.ScenarioSource.noise_model`) and, for a
+        faithful model, the plant's (:func:`~rs3kit.sim.simulate`).
 
     Returns
     -------
@@ -563,6 +577,7 @@ def compile_rollout(
         raise ValueError(message)
     if num_threads is not None:
         num_threads = check_positive_int(num_threads, "num_threads")
+    check_noise_model(noise_model)
     if policy is not None:
         if not isinstance(policy, Policy):
             message = f"policy must be a Policy, got {type(policy).__name__}"
@@ -584,9 +599,11 @@ def compile_rollout(
         law = OpenLoopPolicy(dynamics.nx, dynamics.nu, horizon) if policy is None else policy
         step = None
         if isinstance(dynamics, SymbolicDynamics):
-            step = compile_step(dynamics, backend=backend, strict=strict)
-        return SteppedRollout(dynamics, cost, horizon, law, step)
-    stage, terminal = rollout_programs(dynamics, cost, policy)  # type: ignore[arg-type]
+            step = compile_step(dynamics, backend=backend, strict=strict, clip=False)
+        return SteppedRollout(dynamics, cost, horizon, law, step, noise_model=noise_model)
+    stage, terminal = rollout_programs(  # type: ignore[arg-type]
+        dynamics, cost, policy, noise_model=noise_model
+    )
 
     def build() -> ctypes.CDLL:
         vector = not strict and vector_math_available()
@@ -607,6 +624,7 @@ def compile_rollout(
         num_threads,
         policy,  # type: ignore[arg-type]
         dtype,
+        noise_model,
     )
 
 
@@ -706,7 +724,11 @@ class CompiledStep:
 
 
 def compile_step(
-    dynamics: SymbolicDynamics, *, backend: Backend = "auto", strict: bool = False
+    dynamics: SymbolicDynamics,
+    *,
+    backend: Backend = "auto",
+    strict: bool = False,
+    clip: bool = True,
 ) -> CompiledStep:
     """Compile a model's one-step map for batches of samples.
 
@@ -718,13 +740,17 @@ def compile_step(
         As for :func:`compile_rollout`.
     strict : bool, default False
         As for :func:`compile_rollout`.
+    clip : bool, default True
+        Clip the controls to the model's bounds first (``False``: the
+        caller has placed them; :meth:`Dynamics.step` and the stepped
+        rollout clip before they call it).
 
     Returns
     -------
     CompiledStep
         ``step(x (B, nx), u (B, nu), params (B, n_params)) -> (B, nx)``.
     """
-    program = step_program(dynamics)
+    program = step_program(dynamics, clip=clip)
 
     def build() -> ctypes.CDLL:
         vector = not strict and vector_math_available()

@@ -3,7 +3,8 @@
 A neural network cannot be compiled into the fused kernel, and neither can a
 model or cost written in numpy. Here each time step evaluates the policy
 once on all ``N x M`` states (``act_batch``: numpy, torch, ...), adds the
-noise, clips, adds the stage cost (``Cost._running`` on all rows) and
+noise and clips (``clip(u + w)``, or ``clip(u) + w`` for unclipped noise),
+adds the stage cost (``Cost._running`` on all rows) and
 advances the model (``Dynamics._step`` on all rows; a symbolic model through
 its compiled step kernel), so the loop in Python runs over time steps only.
 """
@@ -15,7 +16,7 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rs3kit._validation import check_finite, real_array
+from rs3kit._validation import check_finite, check_noise_model, real_array
 from rs3kit.compile.rollout import BatchedRollout, CompiledStep, scenario_inputs
 from rs3kit.costs.base import Cost
 from rs3kit.dynamics.base import Dynamics
@@ -53,8 +54,12 @@ class SteppedRollout(BatchedRollout):
     policy : Policy
         The control law.
     step : CompiledStep, optional
-        The model's compiled one-step map (for a symbolic model);
-        ``None`` steps through ``dynamics._step``.
+        The model's compiled one-step map without the clip (for a symbolic
+        model: ``compile_step(model, clip=False)``); ``None`` steps through
+        ``dynamics._step``.
+    noise_model : {"clipped", "unclipped"}, default "clipped"
+        The applied control: ``clip(pi(x, eta_t) + w)`` or
+        ``clip(pi(x, eta_t)) + w``.
     """
 
     def __init__(
@@ -64,7 +69,10 @@ class SteppedRollout(BatchedRollout):
         horizon: int,
         policy: Policy,
         step: CompiledStep | None = None,
+        *,
+        noise_model: str = "clipped",
     ) -> None:
+        self.noise_model = check_noise_model(noise_model)
         self.dynamics = dynamics
         self.cost = cost
         self.horizon = horizon
@@ -112,6 +120,7 @@ class SteppedRollout(BatchedRollout):
             np.broadcast_to(params_c, (n, m, d.n_params)).reshape(rows, d.n_params)
         )
         lower, upper = d.control_lower, d.control_upper
+        unclipped = self.noise_model == "unclipped"
         total = np.zeros(rows)
         states = np.empty((n, m, horizon + 1, d.nx)) if record else None
         applied_all = np.empty((n, m, horizon, d.nu)) if record else None
@@ -121,9 +130,15 @@ class SteppedRollout(BatchedRollout):
             for t in range(horizon):
                 law = policy.act_batch(x, controls_c[:, t])
                 planned = self._checked(law, (n, m, d.nu), policy, "act_batch")
-                if noise_c is not None:
-                    planned = planned + (noise_c[:, t] if noise_c.ndim == 3 else noise_c[:, :, t])
-                applied = np.clip(planned, lower, upper).reshape(rows, d.nu)
+                if noise_c is None:
+                    applied = np.clip(planned, lower, upper)
+                else:
+                    w = noise_c[:, t] if noise_c.ndim == 3 else noise_c[:, :, t]
+                    if unclipped:
+                        applied = np.clip(planned, lower, upper) + w
+                    else:
+                        applied = np.clip(planned + w, lower, upper)
+                applied = applied.reshape(rows, d.nu)
                 flat = x.reshape(rows, d.nx)
                 running = self.cost._running(flat, applied)
                 total += self._checked(running, (rows,), self.cost, "_running")

@@ -207,7 +207,9 @@ class Dynamics(ABC):
             )
             raise KeyError(message) from None
 
-    def step(self, x: ArrayLike, u: ArrayLike, params: ArrayLike | None = None) -> FloatArray:
+    def step(
+        self, x: ArrayLike, u: ArrayLike, params: ArrayLike | None = None, *, clip: bool = True
+    ) -> FloatArray:
         """Advance states by one time step ``dt``.
 
         Parameters
@@ -218,6 +220,10 @@ class Dynamics(ABC):
             Controls, clipped to the bounds before they act.
         params : array_like of shape (..., n_params), optional
             Model parameters per sample; the nominal ones by default.
+        clip : bool, default True
+            Clip ``u`` to the bounds. ``False`` applies it as given: a plant
+            whose noise adds to the bounded control (``clip(u) + w``,
+            the ``"unclipped"`` noise model of :func:`~rs3kit.sim.simulate`).
 
         Returns
         -------
@@ -251,7 +257,9 @@ class Dynamics(ABC):
         def flat(array: FloatArray, width: int) -> FloatArray:
             return np.ascontiguousarray(np.broadcast_to(array, (*lead, width)).reshape(size, width))
 
-        u_flat = np.clip(flat(u_array, self.nu), self.control_lower, self.control_upper)
+        u_flat = flat(u_array, self.nu)
+        if clip:
+            u_flat = np.clip(u_flat, self.control_lower, self.control_upper)
         result = self._step(flat(x_array, self.nx), u_flat, flat(p_array, self.n_params))
         return np.asarray(result, dtype=np.float64).reshape(*lead, self.nx)
 
@@ -284,7 +292,9 @@ class Dynamics(ABC):
     def _step(self, x: FloatArray, u: FloatArray, params: FloatArray) -> FloatArray:
         """Advance flattened samples: ``(B, nx), (B, nu), (B, n_params) -> (B, nx)``.
 
-        The controls are already clipped to the bounds. Through :meth:`step`
+        The controls are already clipped to the bounds (unless the caller
+        asked for ``step(..., clip=False)`` or the noise is unclipped: then
+        they may lie past them). Through :meth:`step`
         the inputs are validated and finite; a rollout passes the rows of
         diverged trajectories on as they are (non-finite), so return
         non-finite states for them rather than raising.

@@ -286,5 +286,5 @@ class SymbolicDynamics(Dynamics):
         if self._step_kernel is None:
             from rs3kit.compile import compile_step  # compile imports dynamics
 
-            self._step_kernel = compile_step(self)
+            self._step_kernel = compile_step(self, clip=False)  # step() clipped
         return self._step_kernel(x, u, params)

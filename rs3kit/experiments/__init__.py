@@ -1,7 +1,9 @@
 """The paper's experiments as declarative settings, runners and reports.
 
 :mod:`~rs3kit.experiments.comparison` and :mod:`~rs3kit.experiments.table1`
-hold the comparison of Table 1; :mod:`~rs3kit.experiments.belief` the
+hold the comparison of Table 1, :mod:`~rs3kit.experiments.settings` its
+controllers as files and :mod:`~rs3kit.experiments.tuning` the Optuna
+studies that find them; :mod:`~rs3kit.experiments.belief` the
 belief-space experiments (RS3 on a particle filter's belief);
 :mod:`~rs3kit.experiments.sweep` and :mod:`~rs3kit.experiments.report` the
 Monte-Carlo sweeps on any executor (a process pool, Dask) with a resumable
@@ -21,6 +23,7 @@ from rs3kit.experiments.belief import (
 from rs3kit.experiments.comparison import (
     PAPER_TABLE1,
     RISKS,
+    TASKS,
     ComparisonSetup,
     cartpole_setup,
     make_controller,
@@ -28,6 +31,7 @@ from rs3kit.experiments.comparison import (
     pendulum_setup,
     run_episode,
     run_setup,
+    task_setup,
 )
 from rs3kit.experiments.policies import (
     FeedbackComparison,
@@ -39,6 +43,15 @@ from rs3kit.experiments.policies import (
     train_neural_pendulum,
 )
 from rs3kit.experiments.report import ReportRow, summarise, write_report
+from rs3kit.experiments.settings import (
+    DEFAULT_SETTINGS,
+    PACKAGED,
+    POLICIES,
+    CellSettings,
+    Settings,
+    load_settings,
+    settings_toml,
+)
 from rs3kit.experiments.sweep import (
     METHODS,
     EpisodeTask,
@@ -53,19 +66,35 @@ from rs3kit.experiments.sweep import (
 from rs3kit.experiments.table1 import (
     SETTINGS,
     Table1Row,
-    feedback_setup,
     format_table1,
     reproduce_table1,
+)
+from rs3kit.experiments.tuning import (
+    TUNING_SEED,
+    TuningStudy,
+    best_cell,
+    budget_ms,
+    export_settings,
+    measure_warm_step,
+    suggest_cell,
+    tune,
+    tuning_report,
 )
 
 __all__ = [
     "BELIEF_SETUPS",
+    "DEFAULT_SETTINGS",
     "METHODS",
+    "PACKAGED",
     "PAPER_TABLE1",
+    "POLICIES",
     "RISKS",
     "SETTINGS",
+    "TASKS",
+    "TUNING_SEED",
     "BeliefRun",
     "BeliefSetup",
+    "CellSettings",
     "ComparisonSetup",
     "EpisodeTask",
     "FeedbackComparison",
@@ -73,18 +102,24 @@ __all__ = [
     "NeuralTrainingResult",
     "ReportRow",
     "ResultStore",
+    "Settings",
     "SweepSummary",
     "Table1Row",
+    "TuningStudy",
     "belief_streams",
+    "best_cell",
     "bootstrap_interval",
+    "budget_ms",
     "cartpole_setup",
     "compare_feedback",
     "dask_executor",
-    "feedback_setup",
+    "export_settings",
     "format_table1",
+    "load_settings",
     "make_belief_loop",
     "make_controller",
     "make_model",
+    "measure_warm_step",
     "pendulum_network",
     "pendulum_setup",
     "reproduce_table1",
@@ -94,10 +129,15 @@ __all__ = [
     "run_setup",
     "run_sweep",
     "run_task",
+    "settings_toml",
+    "suggest_cell",
     "summarise",
     "swing_up_rate",
     "table1_tasks",
+    "task_setup",
     "train_neural_pendulum",
+    "tune",
+    "tuning_report",
     "write_report",
     "write_runs",
 ]

@@ -1,18 +1,20 @@
 """The paper's comparison setups (Table 1): pendulum and cart-pole under control noise.
 
-Every choice the paper leaves open is written here: the episode length, the
-horizon, ``N``, ``M``, ``K``, ``tau``, the shape and its ``kappa``, the step
-sizes, the sampling distribution and its variance. The values were chosen on
-tuning seeds (5000 and up), apart from the evaluation seeds (1000 and up).
+The tasks (:data:`TASKS`: episode length, start, appendix cost) are written
+here; the controllers (horizon, ``N``, ``M``, ``K``, the shape's ``kappa``,
+step sizes, sampling variances) come from a settings file
+(:mod:`rs3kit.experiments.settings`), chosen on tuning seeds (5000 and up),
+apart from the evaluation seeds (1000 and up).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
-from rs3kit._validation import check_positive_int, check_real
+from rs3kit._validation import check_noise_model, check_positive_int, check_real
 from rs3kit.costs import QuadraticCost
 from rs3kit.dynamics.symbolic import SymbolicDynamics
 from rs3kit.mpc import RS3Config, RS3Controller
@@ -27,6 +29,7 @@ from rs3kit.systems import CartPole, Pendulum
 __all__ = [
     "PAPER_TABLE1",
     "RISKS",
+    "TASKS",
     "ComparisonSetup",
     "cartpole_setup",
     "make_controller",
@@ -34,6 +37,7 @@ __all__ = [
     "pendulum_setup",
     "run_episode",
     "run_setup",
+    "task_setup",
 ]
 
 #: The paper's Table 1: ``(mean, VaR, CVaR)`` of the final costs, by system, method and noise.
@@ -105,6 +109,10 @@ class ComparisonSetup:
     gain_variance : float
         For linear feedback: the sampling variance of each gain entry (the
         feed-forward gets ``sampling_variance``).
+    noise_model : {"clipped", "unclipped"}
+        Where the plant's noise enters, and the controller's scenarios model
+        it: ``clip(u + w)`` or ``clip(u) + w`` (see
+        :func:`~rs3kit.sim.simulate` and ``docs/experiments.md``).
     """
 
     system: str
@@ -122,6 +130,7 @@ class ComparisonSetup:
     sampling: str = "truncated"
     policy: str = "open_loop"
     gain_variance: float = 1.0
+    noise_model: str = "clipped"
 
     def __post_init__(self) -> None:
         """Check the fields a typo could make meaningless.
@@ -149,6 +158,7 @@ class ComparisonSetup:
         check_real(self.gamma, "gamma", low=0.0, high=1.0, high_open=True)
         for name in ("sampling_variance", "kappa", "gain_variance"):
             check_real(getattr(self, name), name, low=0.0, low_open=True)
+        check_noise_model(self.noise_model)
 
     def cost(self) -> QuadraticCost:
         """The appendix cost: running ``x'Qx + u'Ru``, terminal ``x'Qx``.
@@ -161,82 +171,173 @@ class ComparisonSetup:
         return QuadraticCost(list(self.q), list(self.r), np.zeros(len(self.q)), angles=self.angles)
 
 
-def pendulum_setup(noise: float = 1.0) -> ComparisonSetup:
-    """The pendulum swing-up of the paper's Table 1.
+#: The paper's two tasks: episode length, start, appendix cost weights, wrapped angles.
+TASKS: dict[str, dict[str, object]] = {
+    "pendulum": {
+        "steps": 100,
+        "x0": (-np.pi, 0.0),
+        "q": (3.0, 0.01),
+        "r": (0.01,),
+        "angles": (0,),
+    },
+    "cartpole": {
+        "steps": 150,
+        "x0": (0.0, 0.0, -np.pi, 0.0),
+        "q": (0.01, 0.1, 1.0, 0.1),
+        "r": (0.001,),
+        "angles": (2,),
+    },
+}
+
+
+def task_setup(
+    system: str,
+    noise: float,
+    *,
+    horizon: int,
+    controller: RS3Config,
+    sampling_variance: float,
+    kappa: float,
+    sampling: str = "truncated",
+    policy: str = "open_loop",
+    gain_variance: float = 1.0,
+    noise_model: str = "clipped",
+) -> ComparisonSetup:
+    """One of the paper's tasks with the given controller.
+
+    Parameters
+    ----------
+    system : {"pendulum", "cartpole"}
+        The task (:data:`TASKS`): gymnasium's pendulum, ``|u| <= 10``,
+        ``dt = 0.05``, start ``[-pi, 0]``, ``Q = diag(3, 0.01)``, ``R =
+        0.01``, 100 steps; or gymnasium's cart-pole (explicit Euler, ``tau =
+        0.02``), ``|u| <= 15``, start ``[0, 0, -pi, 0]``, ``Q = diag(0.01,
+        0.1, 1, 0.1)``, ``R = 0.001``, 150 steps.
+    noise : float
+        The control-noise standard deviation ``s``.
+    horizon : int
+        The planning horizon in steps.
+    controller : RS3Config
+        N, M, K, the step schedule, averaging.
+    sampling_variance : float
+        Sampling variance of each planned control.
+    kappa : float
+        Inverse temperature of the exponential shape.
+    sampling : {"truncated", "clipped"}, default "truncated"
+        As for :class:`ComparisonSetup`.
+    policy : {"open_loop", "linear_feedback"}, default "open_loop"
+        The policy class.
+    gain_variance : float, default 1.0
+        Sampling variance of each feedback gain.
+    noise_model : {"clipped", "unclipped"}, default "clipped"
+        Where the plant's noise enters (see :class:`ComparisonSetup`).
+
+    Returns
+    -------
+    ComparisonSetup
+        The setting.
+
+    Raises
+    ------
+    ValueError
+        If the system is unknown or a value is out of range.
+    """
+    if system not in TASKS:
+        message = f"system must be one of {tuple(TASKS)}, got {system!r}"
+        raise ValueError(message)
+    return ComparisonSetup(
+        system=system,
+        noise=check_real(noise, "noise", low=0.0),
+        **TASKS[system],  # type: ignore[arg-type]
+        horizon=horizon,
+        controller=controller,
+        sampling_variance=sampling_variance,
+        kappa=kappa,
+        sampling=sampling,
+        policy=policy,
+        gain_variance=gain_variance,
+        noise_model=noise_model,
+    )
+
+
+def pendulum_setup(
+    noise: float = 1.0,
+    *,
+    policy: str = "open_loop",
+    settings: str | Path | None = None,
+    noise_model: str | None = None,
+) -> ComparisonSetup:
+    """The pendulum swing-up of the paper's Table 1, with a settings file's controller.
 
     Gymnasium's pendulum, ``|u| <= 10``, ``dt = 0.05``, start ``[-pi, 0]``,
-    ``Q = diag(3, 0.01)``, ``R = 0.01``, 100 steps; the controller plans 10
-    steps ahead with ``N = 256`` candidates on ``M = 8`` noise scenarios,
-    ``K = 4`` iterations per step (40 at the first), ``tau = 1``, unit steps,
-    Polyak averaging of the later half, ``kappa = 1``, variance 4. Above
-    ``s = 2`` it plans 6 steps ahead with ``N = 128``, ``M = 16`` (the same
-    budget): open-loop plans scored under strong noise lose value with the
-    horizon (at ``s = 3``, CVaR 219.8 with the first setting and 209.0 with
-    the second, 50 tuning episodes; at ``s <= 2`` the two tie).
+    ``Q = diag(3, 0.01)``, ``R = 0.01``, 100 steps. The controller (horizon,
+    ``N``, ``M``, ``K``, ...) is the settings file's for the nearest noise
+    level (:func:`~rs3kit.experiments.load_settings`).
 
     Parameters
     ----------
     noise : float, default 1.0
         The control-noise standard deviation ``s``.
+    policy : {"open_loop", "linear_feedback"}, default "open_loop"
+        The policy class.
+    settings : str or pathlib.Path, optional
+        ``"hand"``, ``"tuned"`` or a settings file
+        (:data:`~rs3kit.experiments.DEFAULT_SETTINGS` by default).
+    noise_model : {"clipped", "unclipped"}, optional
+        The plant's noise model (the settings file's by default).
 
     Returns
     -------
     ComparisonSetup
         The setting.
     """
-    noise = check_real(noise, "noise", low=0.0)
-    budget = {"n_iterations": 4, "first_iterations": 40}
-    return ComparisonSetup(
-        system="pendulum",
-        noise=noise,
-        steps=100,
-        x0=(-np.pi, 0.0),
-        q=(3.0, 0.01),
-        r=(0.01,),
-        angles=(0,),
-        horizon=10 if noise <= 2.0 else 6,
-        controller=RS3Config(n_samples=256, n_scenarios=8, **budget)
-        if noise <= 2.0
-        else RS3Config(n_samples=128, n_scenarios=16, **budget),
-        sampling_variance=4.0,
-        kappa=1.0,
-    )
+    return _from_settings("pendulum", noise, policy, settings, noise_model)
 
 
-def cartpole_setup(noise: float = 1.0) -> ComparisonSetup:
-    """The cart-pole swing-up of the paper's Table 1.
+def cartpole_setup(
+    noise: float = 1.0,
+    *,
+    policy: str = "open_loop",
+    settings: str | Path | None = None,
+    noise_model: str | None = None,
+) -> ComparisonSetup:
+    """The cart-pole swing-up of the paper's Table 1, with a settings file's controller.
 
     Gymnasium's cart-pole (explicit Euler, ``tau = 0.02``), ``|u| <= 15``,
-    start ``[0, 0, -pi, 0]``, ``Q = diag(0.01, 0.1, 1, 0.1)``, ``R = 0.001``,
-    150 steps; horizon 40 steps, ``N = 256``, ``M = 8``, ``K = 4`` (40 at the
-    first), ``tau = 1``, ``kappa = 1``, variance 9 (on 20 tuning episodes
-    per noise level, CVaR 299.5, 310.6, 342.2 against 304.1, 310.7, 345.5
-    with variance 25).
+    start ``[0, 0, -pi, 0]``, ``Q = diag(0.01, 0.1, 1, 0.1)``, ``R =
+    0.001``, 150 steps; the controller as for :func:`pendulum_setup`.
 
     Parameters
     ----------
     noise : float, default 1.0
         The control-noise standard deviation ``s``.
+    policy : {"open_loop", "linear_feedback"}, default "open_loop"
+        The policy class.
+    settings : str or pathlib.Path, optional
+        As for :func:`pendulum_setup`.
+    noise_model : {"clipped", "unclipped"}, optional
+        As for :func:`pendulum_setup`.
 
     Returns
     -------
     ComparisonSetup
         The setting.
     """
+    return _from_settings("cartpole", noise, policy, settings, noise_model)
+
+
+def _from_settings(
+    system: str,
+    noise: float,
+    policy: str,
+    settings: str | Path | None,
+    noise_model: str | None,
+) -> ComparisonSetup:
+    from rs3kit.experiments.settings import DEFAULT_SETTINGS, load_settings
+
     noise = check_real(noise, "noise", low=0.0)
-    return ComparisonSetup(
-        system="cartpole",
-        noise=noise,
-        steps=150,
-        x0=(0.0, 0.0, -np.pi, 0.0),
-        q=(0.01, 0.1, 1.0, 0.1),
-        r=(0.001,),
-        angles=(2,),
-        horizon=40,
-        controller=RS3Config(n_samples=256, n_scenarios=8, n_iterations=4, first_iterations=40),
-        sampling_variance=9.0,
-        kappa=1.0,
-    )
+    chosen = load_settings(DEFAULT_SETTINGS if settings is None else settings)
+    return chosen.setup(system, noise, policy, noise_model=noise_model)
 
 
 def make_model(setup: ComparisonSetup) -> SymbolicDynamics:
@@ -317,7 +418,9 @@ def make_controller(setup: ComparisonSetup, risk: RiskMeasure | None = None) -> 
         Exponential(setup.kappa),
         CVaR(setup.gamma) if risk is None else risk,
         ControlNoise(
-            std=np.full(model.nu, max(setup.noise, 1e-12)), params=model.nominal_parameters
+            std=np.full(model.nu, max(setup.noise, 1e-12)),
+            params=model.nominal_parameters,
+            noise_model=setup.noise_model,
         ),
         setup.controller,
     )
@@ -351,6 +454,7 @@ def run_episode(setup: ComparisonSetup, controller: RS3Controller, seed: int) ->
         rng=plant_rng,
         control_noise=np.full(model.nu, setup.noise),
         seed=controller_seed,
+        noise_model=setup.noise_model,
     )
 
 

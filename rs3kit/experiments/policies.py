@@ -11,7 +11,7 @@
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 
 from rs3kit.compile import compile_rollout
 from rs3kit.experiments.comparison import ComparisonSetup, pendulum_setup, run_setup
-from rs3kit.experiments.table1 import feedback_setup
+from rs3kit.experiments.settings import load_settings
 from rs3kit.policies import NeuralPolicy
 from rs3kit.risk import CVaR
 from rs3kit.sampling import AdaptiveGaussian
@@ -62,6 +62,10 @@ def compare_feedback(
 ) -> FeedbackComparison:
     """Run a setting with open-loop plans and with linear feedback, same budget and seeds.
 
+    The feedback run is the same setting with ``policy="linear_feedback"``
+    and the hand settings' gain variance (0.1 for the pendulum, 1 for the
+    cart-pole).
+
     Parameters
     ----------
     setup : ComparisonSetup, optional
@@ -77,8 +81,11 @@ def compare_feedback(
         Both evaluations.
     """
     base = pendulum_setup(2.0) if setup is None else setup
+    gain = load_settings("hand").cell(base.system, base.noise, "linear_feedback").gain_variance
     open_loop, _ = run_setup(base, episodes, seed=seed)
-    feedback, _ = run_setup(feedback_setup(base), episodes, seed=seed)
+    feedback, _ = run_setup(
+        replace(base, policy="linear_feedback", gain_variance=gain), episodes, seed=seed
+    )
     return FeedbackComparison(base, open_loop, feedback)
 
 

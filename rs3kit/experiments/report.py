@@ -124,7 +124,9 @@ def write_report(directory: str | Path) -> Path:
 
     folder = Path(directory)
     if not folder.is_dir():
-        message = f"{folder} is not a folder (give the sweep's folder, OUT/table1)"
+        message = (
+            f"{folder} is not a folder (give the sweep's folder, OUT/table1/SETTINGS-NOISE_MODEL)"
+        )
         raise FileNotFoundError(message)
     if not (folder / "done").is_dir():
         message = f"{folder} holds no stored results (done/*.json)"

@@ -33,15 +33,17 @@ from typing import Any
 
 import numpy as np
 
-from rs3kit._validation import check_no_nan, check_positive_int, check_real, real_array
-from rs3kit.exceptions import StoreWarning
-from rs3kit.experiments.comparison import (
-    cartpole_setup,
-    make_controller,
-    pendulum_setup,
-    run_episode,
+from rs3kit._validation import (
+    check_no_nan,
+    check_noise_model,
+    check_positive_int,
+    check_real,
+    real_array,
 )
-from rs3kit.experiments.table1 import SETTINGS, feedback_setup
+from rs3kit.exceptions import StoreWarning
+from rs3kit.experiments.comparison import make_controller, run_episode
+from rs3kit.experiments.settings import DEFAULT_SETTINGS, load_settings
+from rs3kit.experiments.table1 import SETTINGS
 from rs3kit.risk import CVaR, Expectation
 
 __all__ = [
@@ -78,12 +80,19 @@ class EpisodeTask:
         One of :data:`METHODS`.
     seed : int
         The episode seed.
+    settings : str, default DEFAULT_SETTINGS
+        The controllers: a packaged settings name (``"hand"``, ``"tuned"``)
+        or the path of a settings file.
+    noise_model : {"clipped", "unclipped"}, default "clipped"
+        The plant's noise model.
     """
 
     system: str
     noise: float
     method: str
     seed: int
+    settings: str = DEFAULT_SETTINGS
+    noise_model: str = "clipped"
 
     def __post_init__(self) -> None:
         """Check the fields.
@@ -104,6 +113,10 @@ class EpisodeTask:
             raise ValueError(message)
         object.__setattr__(self, "noise", check_real(self.noise, "noise", low=0.0))
         object.__setattr__(self, "seed", check_positive_int(self.seed, "seed", minimum=0))
+        if not isinstance(self.settings, str) or not self.settings:
+            message = f"settings must be a settings name or path, got {self.settings!r}"
+            raise TypeError(message)
+        check_noise_model(self.noise_model)
 
     @property
     def key(self) -> str:
@@ -112,13 +125,20 @@ class EpisodeTask:
         Returns
         -------
         str
-            For instance ``"pendulum_1.0_RS3-feedback_1003"``.
+            For instance ``"pendulum_1.0_RS3-feedback_1003"``; a sweep keeps
+            one settings file and noise model per store (the CLI's folder
+            ``OUT/table1/SETTINGS-NOISE_MODEL``).
         """
         return f"{self.system}_{self.noise}_{self.method.replace(' ', '-')}_{self.seed}"
 
 
 def table1_tasks(
-    episodes: int, *, seed: int = 1000, settings: Iterable[tuple[str, float]] = SETTINGS
+    episodes: int,
+    *,
+    seed: int = 1000,
+    cells: Iterable[tuple[str, float]] = SETTINGS,
+    settings: str = DEFAULT_SETTINGS,
+    noise_model: str | None = None,
 ) -> list[EpisodeTask]:
     """The tasks of the Table 1 sweep: every setting, method and episode.
 
@@ -129,8 +149,12 @@ def table1_tasks(
         the same for every method).
     seed : int, default 1000
         The first seed.
-    settings : iterable of (str, float), optional
+    cells : iterable of (str, float), optional
         ``(system, noise)`` pairs (all of Table 1 by default).
+    settings : str, default DEFAULT_SETTINGS
+        The controllers: a packaged name or a settings file's path.
+    noise_model : {"clipped", "unclipped"}, optional
+        The plant's noise model (the settings file's by default).
 
     Returns
     -------
@@ -145,15 +169,16 @@ def table1_tasks(
     """
     episodes = check_positive_int(episodes, "episodes")
     seed = check_positive_int(seed, "seed", minimum=0)
+    chosen = load_settings(settings).noise_model if noise_model is None else noise_model
     return [
-        EpisodeTask(system, float(noise), method, seed + e)
-        for system, noise in settings
+        EpisodeTask(system, float(noise), method, seed + e, str(settings), chosen)
+        for system, noise in cells
         for method in METHODS
         for e in range(episodes)
     ]
 
 
-_CONTROLLERS: dict[tuple[str, float, str], Any] = {}
+_CONTROLLERS: dict[tuple[str, float, str, str, str], Any] = {}
 
 
 def run_task(task: EpisodeTask) -> dict[str, Any]:
@@ -177,10 +202,12 @@ def run_task(task: EpisodeTask) -> dict[str, Any]:
     """
     os.environ["RS3KIT_NUM_THREADS"] = "1"
     start = time.perf_counter()
-    base = pendulum_setup(task.noise) if task.system == "pendulum" else cartpole_setup(task.noise)
-    setup = feedback_setup(base) if task.method == "RS3 feedback" else base
-    key = (task.system, task.noise, task.method)
+    key = (task.system, task.noise, task.method, task.settings, task.noise_model)
     if key not in _CONTROLLERS:
+        policy = "linear_feedback" if task.method == "RS3 feedback" else "open_loop"
+        setup = load_settings(task.settings).setup(
+            task.system, task.noise, policy, noise_model=task.noise_model
+        )
         risk = Expectation() if task.method == "MPPI" else CVaR(setup.gamma)
         _CONTROLLERS[key] = (setup, make_controller(setup, risk))
     setup, controller = _CONTROLLERS[key]
@@ -384,7 +411,14 @@ def _record_problem(data: object, stem: str, version: str) -> str | None:
     if data["version"] != version:
         return f"was written by rs3kit {data['version']}, not {version}"
     try:
-        task = EpisodeTask(data["system"], data["noise"], data["method"], data["seed"])
+        task = EpisodeTask(
+            data["system"],
+            data["noise"],
+            data["method"],
+            data["seed"],
+            data.get("settings", DEFAULT_SETTINGS),
+            data.get("noise_model", "clipped"),
+        )
     except (TypeError, ValueError) as error:
         return f"holds no valid task ({error})"
     if not data["key"] == task.key == stem:

@@ -2,18 +2,14 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
+from pathlib import Path
 
-from rs3kit.experiments.comparison import (
-    PAPER_TABLE1,
-    ComparisonSetup,
-    cartpole_setup,
-    pendulum_setup,
-    run_setup,
-)
+from rs3kit.experiments.comparison import PAPER_TABLE1, run_setup
+from rs3kit.experiments.settings import DEFAULT_SETTINGS, load_settings
 from rs3kit.risk import CVaR, Expectation
 
-__all__ = ["SETTINGS", "Table1Row", "feedback_setup", "format_table1", "reproduce_table1"]
+__all__ = ["SETTINGS", "Table1Row", "format_table1", "reproduce_table1"]
 
 #: ``(system, noise)`` of every column of the paper's Table 1.
 SETTINGS: tuple[tuple[str, float], ...] = (
@@ -61,31 +57,13 @@ class Table1Row:
     episodes: int
 
 
-def _setup(system: str, noise: float) -> ComparisonSetup:
-    return pendulum_setup(noise) if system == "pendulum" else cartpole_setup(noise)
-
-
-def feedback_setup(setup: ComparisonSetup) -> ComparisonSetup:
-    """The same setting and budget with linear feedback instead of open-loop plans.
-
-    Parameters
-    ----------
-    setup : ComparisonSetup
-        A Table 1 setting.
-
-    Returns
-    -------
-    ComparisonSetup
-        ``policy="linear_feedback"`` with the gain variance chosen on the
-        tuning seeds: 0.1 for the pendulum, 1 for the cart-pole.
-    """
-    return replace(
-        setup, policy="linear_feedback", gain_variance=0.1 if setup.system == "pendulum" else 1.0
-    )
-
-
 def reproduce_table1(
-    *, episodes: int = 50, seed: int = 1000, progress: bool = False
+    *,
+    episodes: int = 50,
+    seed: int = 1000,
+    settings: str | Path = DEFAULT_SETTINGS,
+    noise_model: str | None = None,
+    progress: bool = False,
 ) -> list[Table1Row]:
     """Run every setting with RS3 (CVaR) and the MPPI baseline, same seeds, same budget.
 
@@ -95,6 +73,10 @@ def reproduce_table1(
         Episodes per setting and method.
     seed : int, default 1000
         The first episode seed (shared by both methods).
+    settings : str or pathlib.Path, default DEFAULT_SETTINGS
+        The controllers (``"hand"``, ``"tuned"`` or a settings file).
+    noise_model : {"clipped", "unclipped"}, optional
+        The plant's noise model (the settings file's by default).
     progress : bool, default False
         Show progress bars.
 
@@ -102,18 +84,24 @@ def reproduce_table1(
     -------
     list of Table1Row
         For every setting: this library's RS3 (open loop, as the paper), RS3
-        with linear feedback (the same budget) and MPPI, then the paper's rows.
+        with linear feedback and MPPI (the open-loop setting with the
+        expectation), then the paper's rows.
     """
+    chosen = load_settings(settings)
     rows = []
     for system, noise in SETTINGS:
-        setup = _setup(system, noise)
+        setup = chosen.setup(system, noise, noise_model=noise_model)
         runs = (
             ("RS3", setup, CVaR(setup.gamma)),
-            ("RS3 feedback", feedback_setup(setup), CVaR(setup.gamma)),
+            (
+                "RS3 feedback",
+                chosen.setup(system, noise, "linear_feedback", noise_model=noise_model),
+                CVaR(setup.gamma),
+            ),
             ("MPPI", setup, Expectation()),
         )
-        for method, chosen, risk in runs:
-            result, _ = run_setup(chosen, episodes, risk=risk, seed=seed, progress=progress)
+        for method, used, risk in runs:
+            result, _ = run_setup(used, episodes, risk=risk, seed=seed, progress=progress)
             rows.append(
                 Table1Row(system, noise, method, result.mean, result.var, result.cvar, episodes)
             )

@@ -15,6 +15,7 @@ from rs3kit._validation import (
     as_array,
     check_cost_dimensions,
     check_finite,
+    check_noise_model,
     check_positive_int,
     check_std,
     real_array,
@@ -95,7 +96,8 @@ class Trajectory:
     states : ndarray of shape (K + 1, nx)
         The plant's states, the initial one first.
     controls : ndarray of shape (K, nu)
-        The controls the plant received (planned plus noise, clipped).
+        The controls the plant received (planned plus noise, clipped as the
+        noise model says).
     running_costs : ndarray of shape (K,)
         ``l(x_k, u_k)`` of each step.
     terminal_cost : float
@@ -177,6 +179,7 @@ def simulate(
     estimator: Estimator | None = None,
     estimator_rng: np.random.Generator | None = None,
     sensor: MeasurementModel | None = None,
+    noise_model: str = "clipped",
 ) -> Trajectory:
     """Run a controller on a plant for ``steps`` steps.
 
@@ -202,8 +205,9 @@ def simulate(
     rng : numpy.random.Generator
         Draws the plant's control noise.
     control_noise : array_like of shape (nu,), optional
-        Standard deviation of the additive Gaussian control noise (zero by
-        default); the plant applies ``clip(u + w)``.
+        Standard deviation of the additive Gaussian control noise ``w``
+        (zero by default); the plant applies ``clip(u + w)``, or
+        ``clip(u) + w`` with ``noise_model="unclipped"``.
     params : array_like of shape (n_params,), optional
         The plant's true parameters (its nominal ones by default).
     seed : int or numpy.random.SeedSequence, optional
@@ -219,6 +223,12 @@ def simulate(
     sensor : MeasurementModel, optional
         The plant's real sensor, which draws the measurements from ``rng``
         (the estimator's own model by default).
+    noise_model : {"clipped", "unclipped"}, default "clipped"
+        Where the noise enters: ``"clipped"`` applies ``clip(u + w)`` (an
+        actuator that saturates after the disturbance); ``"unclipped"``
+        applies ``clip(u) + w`` (a disturbance added to the bounded control,
+        which may carry it past the bounds). The controller's scenario source
+        should model the same (``ControlNoise(..., noise_model=...)``).
 
     Returns
     -------
@@ -231,7 +241,8 @@ def simulate(
     ValueError
         If an estimator comes without ``estimator_rng``, the sensor does
         not measure the plant's state, ``control_noise`` is negative or not
-        finite, or ``x0`` or ``params`` is not finite.
+        finite, ``x0`` or ``params`` is not finite, or ``noise_model`` is
+        unknown.
     ShapeError
         If an array has the wrong shape, or ``controller.act`` returns one.
     TypeError
@@ -252,6 +263,7 @@ def simulate(
     state = as_array(x0, "x0", ndim=1, shape=(plant.nx,)).copy()
     check_finite(state, "x0")
     std = check_std(control_noise, plant.nu, "control_noise")
+    unclipped = check_noise_model(noise_model) == "unclipped"
     true_params = (
         plant.nominal_parameters
         if params is None
@@ -296,12 +308,12 @@ def simulate(
             message = f"controller.act returned a control that is not finite: {control}"
             raise ValueError(message)
         times[k] = getattr(info, "solve_time", np.nan)
-        applied = np.clip(
-            control + std * rng.standard_normal(plant.nu), plant.control_lower, plant.control_upper
-        )
+        w = std * rng.standard_normal(plant.nu)
+        bounds = plant.control_lower, plant.control_upper
+        applied = np.clip(control, *bounds) + w if unclipped else np.clip(control + w, *bounds)
         controls[k] = applied
         running[k] = float(cost.running(state, applied))
-        state = plant.step(state, applied, true_params)
+        state = plant.step(state, applied, true_params, clip=False)
         states[k + 1] = state
         estimate = state if tracker is None else tracker.step(control, state, rng)
     terminal = float(cost.terminal(state))

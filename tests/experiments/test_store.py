@@ -20,7 +20,7 @@ from rs3kit.experiments.sweep import (
     table1_tasks,
 )
 
-TASKS = table1_tasks(2, settings=[("pendulum", 1.0)])
+TASKS = table1_tasks(2, cells=[("pendulum", 1.0)])
 
 
 def _result(task: EpisodeTask) -> dict:

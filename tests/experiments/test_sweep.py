@@ -21,7 +21,7 @@ from rs3kit.experiments.sweep import (
 )
 from rs3kit.risk import CVaR, VaR
 
-TASKS = table1_tasks(2, settings=[("pendulum", 1.0)])
+TASKS = table1_tasks(2, cells=[("pendulum", 1.0)])
 
 
 def _costs(store: ResultStore) -> dict[str, float]:
@@ -146,13 +146,21 @@ def test_reproduce_table1_and_report_end_to_end(
     printed = capsys.readouterr().out
     assert "RS3 feedback" in printed
     assert "21 episodes run, 0 already stored, 0 failed" in printed
-    assert len(list((out / "table1" / "done").glob("*.json"))) == 21
+    folder = out / "table1" / "hand-clipped"
+    assert len(list((folder / "done").glob("*.json"))) == 21
     # Running it again finds everything stored.
     assert main(["reproduce", "table1", "--episodes", "1", "--out", str(out)]) == 0
     assert "0 episodes run, 21 already stored" in capsys.readouterr().out
-    (out / "table1" / "report.md").unlink()
-    assert main(["report", str(out / "table1")]) == 0
-    assert "| cartpole | 2.0 | MPPI | 1 |" in (out / "table1" / "report.md").read_text()
+    (folder / "report.md").unlink()
+    assert main(["report", str(folder)]) == 0
+    assert "| cartpole | 2.0 | MPPI | 1 |" in (folder / "report.md").read_text()
+    # The other noise model is another sweep, in its own folder.
+    command = ["reproduce", "table1", "--episodes", "1", "--out", str(out)]
+    assert main([*command, "--noise-model", "unclipped"]) == 0
+    assert "21 episodes run, 0 already stored" in capsys.readouterr().out
+    records = sorted((out / "table1" / "hand-unclipped" / "done").glob("*.json"))
+    assert len(records) == 21
+    assert json.loads(records[0].read_text())["noise_model"] == "unclipped"
 
 
 def _crash_once(task: EpisodeTask) -> dict:

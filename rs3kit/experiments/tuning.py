@@ -1,0 +1,579 @@
+"""Tuning the Table 1 controllers with Optuna, inside the real-time budget.
+
+One study tunes one cell (system, noise level, policy class, plant noise
+model). Each trial draws a controller with Optuna's TPE sampler (horizon,
+``N``, ``M``, ``K``, the first solve's ``K``, ``kappa``, the sampling and gain
+variances, the step schedule, the Polyak fraction, the plan sampling), runs
+it on the tuning seeds (5000 and up, never the evaluation seeds 1000-1049)
+and scores it by the CVaR(0.9) of the episode costs. Episodes are Optuna's
+pruning steps: after each one the trial reports the CVaR so far, and the
+median pruner stops trials that trail the median of earlier ones at the same
+episode.
+
+A controller must also fit the real-time budget: a warm step (every solve
+after the first) may take at most the model's time step (50 ms for the
+pendulum, 20 ms for the cart-pole) on the machine that tunes, measured on
+one thread. The trial measures it first (a few warm solves from the start
+state) and again over its episodes; a trial over budget is *infeasible*: it
+is stopped, stored with its measured time, and the sampler learns the
+constraint (``constraints_func``). The study lives in the storage (an SQLite
+file): running the command again resumes it with the trials added up.
+
+Optuna is optional: ``pip install 'rs3kit[tune]'``.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import time
+from dataclasses import dataclass, replace
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rs3kit._validation import check_noise_model, check_positive_int, check_real
+from rs3kit.experiments.comparison import ComparisonSetup, make_controller, run_episode
+from rs3kit.experiments.settings import POLICIES, CellSettings, Settings
+from rs3kit.risk import CVaR
+from rs3kit.sim import episode_streams
+from rs3kit.systems import CartPole, Pendulum
+
+__all__ = [
+    "TUNING_SEED",
+    "TuningStudy",
+    "best_cell",
+    "budget_ms",
+    "export_settings",
+    "measure_warm_step",
+    "suggest_cell",
+    "tune",
+    "tuning_report",
+]
+
+#: The first tuning seed: tuning episodes use seeds 5000, 5001, ...
+TUNING_SEED = 5000
+
+_FEASIBLE = "feasible"
+_WARM = "warm_step_ms"
+
+
+def _optuna() -> Any:
+    """Import Optuna, or say how to install it."""
+    try:
+        return importlib.import_module("optuna")
+    except ImportError as error:
+        message = "rs3kit tune needs Optuna: pip install 'rs3kit[tune]'"
+        raise ImportError(message) from error
+
+
+def budget_ms(system: str) -> float:
+    """The real-time budget of one control step: the model's time step.
+
+    Parameters
+    ----------
+    system : {"pendulum", "cartpole"}
+        The task.
+
+    Returns
+    -------
+    float
+        Milliseconds (50 for the pendulum, 20 for the cart-pole).
+    """
+    models = {"pendulum": Pendulum, "cartpole": CartPole}
+    if system not in models:
+        message = f"system must be 'pendulum' or 'cartpole', got {system!r}"
+        raise ValueError(message)
+    return 1e3 * models[system]().dt
+
+
+@dataclass(frozen=True)
+class TuningStudy:
+    """What one study tunes.
+
+    Parameters
+    ----------
+    system : {"pendulum", "cartpole"}
+        The task.
+    noise : float
+        The plant's control-noise standard deviation.
+    policy : {"open_loop", "linear_feedback"}
+        The policy class.
+    noise_model : {"clipped", "unclipped"}
+        The plant's noise model (and the controller's scenarios').
+    episodes : int
+        Tuning episodes per trial (seeds ``seed, seed + 1, ...``).
+    seed : int, default TUNING_SEED
+        The first tuning seed.
+    budget_ms : float, optional
+        The warm-step budget (the model's time step by default).
+    """
+
+    system: str
+    noise: float
+    policy: str
+    noise_model: str
+    episodes: int
+    seed: int = TUNING_SEED
+    budget_ms: float | None = None
+
+    def __post_init__(self) -> None:
+        """Validate the fields.
+
+        Raises
+        ------
+        ValueError
+            If a field is unknown or out of range.
+        """
+        if self.system not in ("pendulum", "cartpole"):
+            message = f"system must be 'pendulum' or 'cartpole', got {self.system!r}"
+            raise ValueError(message)
+        if self.policy not in POLICIES:
+            message = f"policy must be one of {POLICIES}, got {self.policy!r}"
+            raise ValueError(message)
+        object.__setattr__(self, "noise", check_real(self.noise, "noise", low=0.0))
+        check_noise_model(self.noise_model)
+        check_positive_int(self.episodes, "episodes")
+        check_positive_int(self.seed, "seed", minimum=0)
+        if self.budget_ms is None:
+            object.__setattr__(self, "budget_ms", budget_ms(self.system))
+        check_real(self.budget_ms, "budget_ms", low=0.0, low_open=True)
+
+    @property
+    def name(self) -> str:
+        """The default study name, e.g. ``"pendulum-3.0-open_loop-unclipped"``.
+
+        Returns
+        -------
+        str
+            The name.
+        """
+        return f"{self.system}-{self.noise}-{self.policy}-{self.noise_model}"
+
+    def attributes(self) -> dict[str, Any]:
+        """What the study stores about itself (checked when it resumes).
+
+        Returns
+        -------
+        dict
+            The fields.
+        """
+        return {
+            "system": self.system,
+            "noise": self.noise,
+            "policy": self.policy,
+            "noise_model": self.noise_model,
+            "episodes": self.episodes,
+            "seed": self.seed,
+            "budget_ms": self.budget_ms,
+        }
+
+
+def suggest_cell(trial: Any, study: TuningStudy) -> CellSettings:
+    """Draw one controller from the search space.
+
+    Parameters
+    ----------
+    trial : optuna.Trial
+        The trial.
+    study : TuningStudy
+        What is tuned (the ranges depend on the system and policy).
+
+    Returns
+    -------
+    CellSettings
+        The controller.
+    """
+    pendulum = study.system == "pendulum"
+    bound = 10.0 if pendulum else 15.0
+    horizon = (
+        trial.suggest_int("horizon", 4, 30)
+        if pendulum
+        else trial.suggest_int("horizon", 10, 60, step=5)
+    )
+    n_iterations = trial.suggest_int("n_iterations", 1, 12)
+    power = trial.suggest_categorical("step_power", [0.0, 0.75, 1.0])
+    feedback = study.policy == "linear_feedback"
+    return CellSettings(
+        system=study.system,
+        noise=study.noise,
+        policy=study.policy,
+        horizon=horizon,
+        n_samples=trial.suggest_categorical("n_samples", [64, 128, 256, 512, 1024, 2048]),
+        n_scenarios=trial.suggest_categorical("n_scenarios", [4, 8, 16, 32, 64]),
+        n_iterations=n_iterations,
+        first_iterations=trial.suggest_int("first_iterations", 10, 100, step=10),
+        kappa=trial.suggest_float("kappa", 0.01, 100.0, log=True),
+        sampling_variance=trial.suggest_float("sampling_variance", 0.1, bound**2, log=True),
+        gain_variance=trial.suggest_float("gain_variance", 1e-3, 10.0, log=True)
+        if feedback
+        else 1.0,
+        step_scale=trial.suggest_float("step_scale", 0.1, 1.0),
+        step_power=float(power),
+        polyak_from=trial.suggest_float("polyak_from", 0.0, 0.9),
+        sampling="truncated"
+        if feedback
+        else trial.suggest_categorical("sampling", ["truncated", "clipped"]),
+    )
+
+
+def measure_warm_step(setup: ComparisonSetup, *, solves: int = 6, seed: int = TUNING_SEED) -> float:
+    """The median time of a warm solve, from the start state, after one cold one.
+
+    Parameters
+    ----------
+    setup : ComparisonSetup
+        The setting.
+    solves : int, default 6
+        Warm solves to time.
+    seed : int, default TUNING_SEED
+        Seeds the controller.
+
+    Returns
+    -------
+    float
+        Milliseconds.
+    """
+    controller = make_controller(setup)
+    _, controller_seed = episode_streams(seed)
+    controller.reset(controller_seed)
+    state = np.array(setup.x0)
+    controller.act(state)  # the cold first solve
+    times = []
+    for _ in range(check_positive_int(solves, "solves")):
+        start = time.perf_counter()
+        controller.act(state)
+        times.append(time.perf_counter() - start)
+    return 1e3 * float(np.median(times))
+
+
+def _objective(study: TuningStudy, optuna: Any) -> Any:
+    """Optuna's objective of a study: CVaR(0.9) of the tuning episodes' costs."""
+    budget = float(study.budget_ms or 0.0)
+
+    def measured(trial: Any, milliseconds: float) -> None:
+        """Store the warm step and its constraint (feasible at or below 0), once per trial."""
+        trial.set_user_attr(_WARM, milliseconds)
+        trial.set_user_attr(_FEASIBLE, milliseconds <= budget)
+        trial.set_constraint("warm_step_over_budget_ms", milliseconds - budget)
+
+    def objective(trial: Any) -> float:
+        trial.set_user_attr("budget_ms", budget)
+        cell = suggest_cell(trial, study)
+        setup = cell.setup(study.noise, noise_model=study.noise_model)
+        probe = measure_warm_step(setup, seed=study.seed)
+        if probe > budget:
+            measured(trial, probe)
+            message = f"warm step {probe:.1f} ms exceeds the budget {budget:.0f} ms"
+            raise optuna.TrialPruned(message)
+        controller = make_controller(setup)
+        costs: list[float] = []
+        warm: list[float] = []
+        for e in range(study.episodes):
+            trajectory = run_episode(setup, controller, study.seed + e)
+            costs.append(trajectory.total_cost)
+            warm.extend(trajectory.solve_times[1:].tolist())
+            value = float(CVaR(0.9)(np.array(costs)[None])[0])
+            trial.report(value, e)
+            if trial.should_prune():
+                measured(trial, 1e3 * float(np.median(warm)) if warm else probe)
+                raise optuna.TrialPruned
+        measured(trial, 1e3 * float(np.median(warm)) if warm else probe)
+        trial.set_user_attr("mean", float(np.mean(costs)))
+        return value
+
+    return objective
+
+
+def _open_study(storage: str, name: str, *, sampler_seed: int | None = None) -> Any:
+    """Load (or create) a study with rs3kit's sampler and pruner."""
+    optuna = _optuna()
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    sampler = optuna.samplers.TPESampler(seed=sampler_seed, n_startup_trials=8)
+    pruner = optuna.pruners.MedianPruner(n_startup_trials=4, n_warmup_steps=2)
+    return optuna.create_study(
+        storage=storage,
+        study_name=name,
+        direction="minimize",
+        sampler=sampler,
+        pruner=pruner,
+        load_if_exists=True,
+    )
+
+
+def tune(
+    study: TuningStudy,
+    trials: int,
+    storage: str,
+    *,
+    name: str | None = None,
+    sampler_seed: int | None = None,
+    callback: Any = None,
+) -> Any:
+    """Run (or resume) a study: ``trials`` more trials, stored in ``storage``.
+
+    Parameters
+    ----------
+    study : TuningStudy
+        What to tune.
+    trials : int
+        Trials to add.
+    storage : str
+        An Optuna storage URL, e.g. ``"sqlite:///tuning.db"``.
+    name : str, optional
+        The study's name (``study.name`` by default).
+    sampler_seed : int, optional
+        Seeds the TPE sampler (a resumed study continues from its stored
+        trials, so only a fresh one repeats exactly).
+    callback : callable, optional
+        Called as ``callback(study, frozen_trial)`` after every trial.
+
+    Returns
+    -------
+    optuna.Study
+        The study, with every stored trial.
+
+    Raises
+    ------
+    ValueError
+        If the stored study was made for another cell, noise model, episode
+        count, seed or budget.
+    ImportError
+        Without Optuna.
+    """
+    trials = check_positive_int(trials, "trials")
+    optuna_study = _open_study(storage, name or study.name, sampler_seed=sampler_seed)
+    wanted = study.attributes()
+    stored = {key: optuna_study.user_attrs.get(key) for key in wanted}
+    if all(value is None for value in stored.values()):
+        for key, value in wanted.items():
+            optuna_study.set_user_attr(key, value)
+    elif stored != wanted:
+        differ = {k: (stored[k], wanted[k]) for k in wanted if stored[k] != wanted[k]}
+        message = (
+            f"the stored study {optuna_study.study_name!r} was made for other settings "
+            f"(stored, asked): {differ}; choose another --study name"
+        )
+        raise ValueError(message)
+    optuna = _optuna()
+    objective = _objective(study, optuna)
+    previous = os.environ.get("RS3KIT_NUM_THREADS")
+    os.environ["RS3KIT_NUM_THREADS"] = "1"  # the budget is measured on one thread
+
+    try:
+        optuna_study.optimize(
+            objective,
+            n_trials=trials,
+            callbacks=[callback] if callback is not None else None,
+            catch=(),
+        )
+    finally:
+        if previous is None:
+            os.environ.pop("RS3KIT_NUM_THREADS", None)
+        else:
+            os.environ["RS3KIT_NUM_THREADS"] = previous
+    return optuna_study
+
+
+def _complete_feasible(optuna_study: Any) -> list[Any]:
+    optuna = _optuna()
+    done = optuna_study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,))
+    return sorted((t for t in done if t.user_attrs.get(_FEASIBLE, False)), key=lambda t: t.value)
+
+
+def best_cell(optuna_study: Any, storage: str = "") -> CellSettings:
+    """The best feasible trial of a study as a settings cell, with its provenance.
+
+    Parameters
+    ----------
+    optuna_study : optuna.Study
+        A study made by :func:`tune`.
+    storage : str, optional
+        Its storage URL (recorded in the provenance).
+
+    Returns
+    -------
+    CellSettings
+        The cell.
+
+    Raises
+    ------
+    ValueError
+        If the study has no complete, feasible trial.
+    """
+    optuna = _optuna()
+    ranked = _complete_feasible(optuna_study)
+    if not ranked:
+        message = f"study {optuna_study.study_name!r} has no complete trial within its budget"
+        raise ValueError(message)
+    best = ranked[0]
+    attributes = optuna_study.user_attrs
+    tuning = TuningStudy(
+        system=attributes["system"],
+        noise=attributes["noise"],
+        policy=attributes["policy"],
+        noise_model=attributes["noise_model"],
+        episodes=attributes["episodes"],
+        seed=attributes["seed"],
+        budget_ms=attributes["budget_ms"],
+    )
+
+    cell = suggest_cell(optuna.trial.FixedTrial(best.params), tuning)
+    states = [t.state for t in optuna_study.get_trials(deepcopy=False)]
+    infeasible = sum(
+        1 for t in optuna_study.get_trials(deepcopy=False) if t.user_attrs.get(_FEASIBLE) is False
+    )
+    last = tuning.seed + tuning.episodes - 1
+    provenance: dict[str, str | int | float | bool] = {
+        "study": optuna_study.study_name,
+        "storage": Path(storage.removeprefix("sqlite:///")).name if storage else "",
+        "trial": int(best.number),
+        "trials": len(states),
+        "complete": states.count(optuna.trial.TrialState.COMPLETE),
+        "pruned": states.count(optuna.trial.TrialState.PRUNED),
+        "infeasible": infeasible,
+        "tuning_seeds": f"{tuning.seed}-{last}",
+        "objective_cvar": round(float(best.value), 3),
+        "warm_step_ms": round(float(best.user_attrs[_WARM]), 3),
+        "budget_ms": float(tuning.budget_ms or 0.0),
+    }
+    return replace(cell, provenance=provenance)
+
+
+def export_settings(
+    storage: str,
+    *,
+    name: str = "tuned",
+    description: str = "",
+    noise_model: str = "unclipped",
+    studies: list[str] | None = None,
+) -> Settings:
+    """Build settings from the best feasible trial of every study in a storage.
+
+    Parameters
+    ----------
+    storage : str
+        The Optuna storage URL.
+    name : str, default "tuned"
+        The settings' name.
+    description : str, optional
+        Their description.
+    noise_model : {"clipped", "unclipped"}, default "unclipped"
+        Only studies of this plant noise model; it becomes the file's.
+    studies : list of str, optional
+        Only these studies (all by default).
+
+    Returns
+    -------
+    Settings
+        One cell per study (a later study of the same cell replaces an
+        earlier one only if its objective is lower).
+
+    Raises
+    ------
+    ValueError
+        If no study qualifies.
+    """
+    optuna = _optuna()
+    check_noise_model(noise_model)
+    cells: dict[tuple[str, float, str], CellSettings] = {}
+    for summary in optuna.get_all_study_summaries(storage=storage):
+        if studies is not None and summary.study_name not in studies:
+            continue
+        if summary.user_attrs.get("noise_model") != noise_model:
+            continue
+        loaded = optuna.load_study(study_name=summary.study_name, storage=storage)
+        try:
+            cell = best_cell(loaded, storage)
+        except ValueError:
+            continue
+        key = (cell.system, cell.noise, cell.policy)
+        earlier = cells.get(key)
+        objective = float(cell.provenance["objective_cvar"])
+        if earlier is None or objective < float(earlier.provenance["objective_cvar"]):
+            cells[key] = cell
+    if not cells:
+        message = f"{storage} holds no study of {noise_model} noise with a feasible trial"
+        raise ValueError(message)
+    ordered = sorted(cells.values(), key=lambda c: (c.system != "pendulum", c.noise, c.policy))
+    stamp = datetime.now(UTC).strftime("%Y-%m-%d")
+    return Settings(
+        name=name,
+        description=description or f"Tuned by rs3kit tune (Optuna TPE), exported {stamp}.",
+        noise_model=noise_model,
+        cells=tuple(ordered),
+    )
+
+
+def tuning_report(storage: str, out: Path, *, studies: list[str] | None = None) -> str:
+    """The best trials of every study, and Optuna's importance and history plots.
+
+    Parameters
+    ----------
+    storage : str
+        The Optuna storage URL.
+    out : pathlib.Path
+        Folder for ``STUDY-history.png`` and ``STUDY-importance.png``.
+    studies : list of str, optional
+        Only these studies (all by default).
+
+    Returns
+    -------
+    str
+        The text report (the five best feasible trials of each study).
+    """
+    optuna = _optuna()
+    import warnings
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from optuna.visualization.matplotlib import plot_optimization_history, plot_param_importances
+
+    out.mkdir(parents=True, exist_ok=True)
+    lines = []
+    summaries = optuna.get_all_study_summaries(storage=storage)
+    chosen = [s for s in summaries if studies is None or s.study_name in studies]
+    if not chosen:
+        message = f"{storage} holds no study" + (f" named {studies}" if studies else "")
+        raise ValueError(message)
+    for summary in chosen:
+        loaded = optuna.load_study(study_name=summary.study_name, storage=storage)
+        trials = loaded.get_trials(deepcopy=False)
+        states = [t.state.name.lower() for t in trials]
+        infeasible = sum(1 for t in trials if t.user_attrs.get(_FEASIBLE) is False)
+        budget = loaded.user_attrs.get("budget_ms")
+        lines.append(
+            f"study {loaded.study_name}: {len(trials)} trials ({states.count('complete')} "
+            f"complete, {states.count('pruned')} pruned, {infeasible} over the "
+            f"{budget} ms budget, {states.count('fail')} failed)"
+        )
+        ranked = _complete_feasible(loaded)
+        for trial in ranked[:5]:
+            shown = ", ".join(
+                f"{k}={v:.3g}" if isinstance(v, float) else f"{k}={v}"
+                for k, v in sorted(trial.params.items())
+            )
+            lines.append(
+                f"  #{trial.number:<4} CVaR {trial.value:8.2f}  mean "
+                f"{trial.user_attrs.get('mean', float('nan')):8.2f}  warm step "
+                f"{trial.user_attrs[_WARM]:6.1f} ms  {shown}"
+            )
+        if not ranked:
+            lines.append("  no complete trial within the budget yet")
+            continue
+        safe = loaded.study_name.replace("/", "_")
+        plots = [("history", plot_optimization_history, "optimisation history")]
+        if len(ranked) >= 2:
+            plots.append(("importance", plot_param_importances, "parameter importance (fANOVA)"))
+        for suffix, plot, title in plots:
+            with warnings.catch_warnings():  # Optuna marks its matplotlib plots experimental
+                warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+                axes = plot(loaded)
+            axes.set_title(f"{loaded.study_name}: {title}")
+            axes.figure.savefig(out / f"{safe}-{suffix}.png", dpi=110, bbox_inches="tight")
+            plt.close(axes.figure)
+    return "\n".join(lines)
