@@ -173,16 +173,19 @@ def _parser() -> argparse.ArgumentParser:
         description=(
             "table1: RS3 (CVaR 0.9) and the risk-neutral MPPI baseline (same budget, "
             "same seeds) on every setting of the paper's Table 1, next to the paper's "
-            "RS3 and SDPG rows. belief NAME: RS3 on a particle filter's belief, with and "
+            "RS3 and SDPG rows. risk: RS3 against MPPI at the highest noise of each system "
+            "(pendulum s = 3, cart-pole s = 2), 200 episodes, with paired-bootstrap intervals "
+            "of the CVaR difference. belief NAME: RS3 on a particle filter's belief, with and "
             "without estimation; NAME is one of " + ", ".join(BELIEF_NAMES) + " or all."
         ),
     )
-    reproduce.add_argument("experiment", choices=("table1", "belief"))
+    reproduce.add_argument("experiment", choices=("table1", "belief", "risk"))
     reproduce.add_argument("name", nargs="?", default=None, help="the belief experiment")
     reproduce.add_argument(
         "--quick",
         action="store_true",
-        help="table1: 10 episodes per setting instead of 50; belief: 2 instead of 5",
+        help="table1: 10 episodes per setting instead of 50; risk: 40 instead of 200; "
+        "belief: 2 instead of 5",
     )
     reproduce.add_argument(
         "--episodes", type=_positive_int, default=None, help="episodes per setting"
@@ -224,9 +227,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     tune.add_argument("system", nargs="?", choices=("pendulum", "cartpole"), default=None)
     tune.add_argument("--noise", type=_non_negative, default=None, help="control-noise std s")
-    tune.add_argument(
-        "--policy", choices=("open_loop", "linear_feedback"), default="open_loop"
-    )
+    tune.add_argument("--policy", choices=("open_loop", "linear_feedback"), default="open_loop")
     tune.add_argument(
         "--noise-model",
         choices=NOISE_MODELS,
@@ -235,10 +236,17 @@ def _parser() -> argparse.ArgumentParser:
     )
     tune.add_argument("--trials", type=_positive_int, default=20, help="trials to add (20)")
     tune.add_argument(
-        "--episodes", type=_positive_int, default=10, help="tuning episodes per trial (10)"
+        "--minutes",
+        type=_positive_float,
+        default=None,
+        help="start no new trial after this many minutes (default: no limit)",
     )
     tune.add_argument(
-        "--seed", type=_seed, default=5000, help="first tuning seed (default 5000)"
+        "--episodes", type=_positive_int, default=10, help="tuning episodes per trial (10)"
+    )
+    tune.add_argument("--seed", type=_seed, default=5000, help="first tuning seed (default 5000)")
+    tune.add_argument(
+        "--steps", type=_positive_int, default=None, help="episode length (default: the task's)"
     )
     tune.add_argument(
         "--budget-ms",
@@ -254,6 +262,13 @@ def _parser() -> argparse.ArgumentParser:
         help="the Optuna storage (an SQLite file; created if missing)",
     )
     tune.add_argument("--study", default=None, help="study name (default SYSTEM-S-POLICY-MODEL)")
+    tune.add_argument(
+        "--start-from",
+        default=None,
+        metavar="STUDY",
+        help="a new study's first trial: the best of this study in the same storage "
+        "(default: the hand settings)",
+    )
     what = tune.add_mutually_exclusive_group()
     what.add_argument(
         "--report", action="store_true", help="print the best trials and write the plots"
@@ -471,21 +486,39 @@ def _reproduce(args: argparse.Namespace) -> int:
 
     from contextlib import nullcontext
 
-    from rs3kit.experiments import PAPER_TABLE1, Table1Row, format_table1, load_settings
-    from rs3kit.experiments.report import summarise, write_report
+    from rs3kit.experiments import (
+        METHODS,
+        PAPER_TABLE1,
+        SETTINGS,
+        Table1Row,
+        format_table1,
+        load_settings,
+    )
+    from rs3kit.experiments.report import risk_differences, summarise, write_report
     from rs3kit.experiments.sweep import ResultStore, dask_executor, run_sweep, table1_tasks
 
-    episodes = args.episodes or (10 if args.quick else 50)
+    risk = args.experiment == "risk"
+    episodes = args.episodes or (
+        (40 if args.quick else 200) if risk else (10 if args.quick else 50)
+    )
     seed = 1000 if args.seed is None else args.seed
     settings = load_settings(args.settings)
     noise_model = args.noise_model or settings.noise_model
     _prepare(args.out)
-    folder = args.out / "table1" / f"{Path(args.settings).stem}-{noise_model}"
-    tasks = table1_tasks(episodes, seed=seed, settings=args.settings, noise_model=noise_model)
+    folder = args.out / args.experiment / f"{Path(args.settings).stem}-{noise_model}"
+    cells = [("pendulum", 3.0), ("cartpole", 2.0)] if risk else SETTINGS
+    tasks = table1_tasks(
+        episodes,
+        seed=seed,
+        cells=cells,
+        methods=("RS3", "MPPI") if risk else METHODS,
+        settings=args.settings,
+        noise_model=noise_model,
+    )
     store = ResultStore(
         folder,
         {
-            "sweep": "table1",
+            "sweep": args.experiment,
             "episodes": episodes,
             "seed": seed,
             "settings": str(args.settings),
@@ -500,9 +533,32 @@ def _reproduce(args: argparse.Namespace) -> int:
     )
     with where as executor:
         summary = run_sweep(tasks, store, executor=executor, progress=sys.stderr.isatty())
+    keys = {task.key for task in tasks}
+    counts = (
+        f"{summary.completed} episodes run, {summary.skipped} already stored, "
+        f"{summary.failed} failed; wall time {time.perf_counter() - start:.0f} s"
+    )
+    write_report(folder)
+    if risk:
+        print(
+            f"Risk sensitivity: RS3 (CVaR 0.9) against MPPI (mean), {episodes} episodes from "
+            f"seed {seed}, settings {args.settings}, {noise_model} noise"
+        )
+        print(
+            f"{'setting':<14}{'CVaR RS3':>10}{'CVaR MPPI':>11}{'difference [90 % CI]':>26}"
+            f"{'mean difference [90 % CI]':>31}"
+        )
+        for d in risk_differences(store, keys):
+            cvar = _with_interval(d.cvar_difference, d.cvar_difference_ci)
+            mean = _with_interval(d.mean_difference, d.mean_difference_ci)
+            setting = f"{d.system[:4]} {d.noise}"
+            print(f"{setting:<14}{d.cvar_rs3:10.1f}{d.cvar_mppi:11.1f}{cvar:>26}{mean:>31}")
+        print(counts)
+        print(f"wrote {folder / 'report.md'}")
+        return 0 if summary.failed == 0 else 1
     rows = [
         Table1Row(r.system, r.noise, r.method, r.mean, r.var, r.cvar, r.episodes)
-        for r in summarise(store, {task.key for task in tasks})
+        for r in summarise(store, keys)
     ]
     for system, table in PAPER_TABLE1.items():
         for method, by_noise in table.items():
@@ -513,20 +569,22 @@ def _reproduce(args: argparse.Namespace) -> int:
         f"settings {args.settings}, {noise_model} noise"
     )
     print(format_table1(rows))
-    print(
-        f"{summary.completed} episodes run, {summary.skipped} already stored, "
-        f"{summary.failed} failed; wall time {time.perf_counter() - start:.0f} s"
-    )
+    print(counts)
     (folder / "table1.json").write_text(json.dumps([as_dict(row) for row in rows], indent=2))
-    write_report(folder)
     print(f"wrote {folder / 'table1.json'} and {folder / 'report.md'}")
     return 0 if summary.failed == 0 else 1
+
+
+def _with_interval(value: float, interval: tuple[float, float]) -> str:
+    """``+1.2 [-0.3, +2.5]``."""
+    return f"{value:+.1f} [{interval[0]:+.1f}, {interval[1]:+.1f}]"
 
 
 def _tune(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     """The ``tune`` command."""
     from rs3kit.experiments import (
         TuningStudy,
+        best_cell,
         export_settings,
         load_settings,
         settings_toml,
@@ -555,6 +613,7 @@ def _tune(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
         args.episodes,
         seed=args.seed,
         budget_ms=args.budget_ms,
+        steps=args.steps,
     )
     name = args.study or study.name
     print(
@@ -568,10 +627,26 @@ def _tune(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
         if trial.user_attrs.get("feasible") is False:
             state = "infeasible"
         shown = "" if trial.value is None else f"CVaR {trial.value:8.2f}"
-        print(f"trial {trial.number:4d} {state:<10} {shown:<14} warm step {warm:7.2f} ms")
+        reason = trial.system_attrs.get("fail_reason", "").strip().splitlines()
+        why = f" ({reason[-1]})" if state == "fail" and reason else ""
+        print(f"trial {trial.number:4d} {state:<10} {shown:<14} warm step {warm:7.2f} ms{why}")
         sys.stdout.flush()
 
-    result = tune(study, args.trials, args.storage, name=name, callback=show)
+    timeout = None if args.minutes is None else 60.0 * args.minutes
+    start = None
+    if args.start_from is not None:
+        import optuna
+
+        start = best_cell(optuna.load_study(study_name=args.start_from, storage=args.storage))
+    result = tune(
+        study,
+        args.trials,
+        args.storage,
+        name=name,
+        callback=show,
+        timeout=timeout,
+        start_from=start,
+    )
     states = [t.state.name for t in result.trials]
     print(
         f"study {name}: {len(states)} trials stored ({states.count('COMPLETE')} complete, "
@@ -650,9 +725,9 @@ def _dispatch(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
         if args.experiment == "belief" and (
             args.settings != DEFAULT_SETTINGS or args.noise_model is not None
         ):
-            parser.error("--settings and --noise-model are options of reproduce table1")
-        if args.experiment == "table1" and args.name is not None:
-            parser.error(f"reproduce table1 takes no NAME (got {args.name!r})")
+            parser.error("--settings and --noise-model are options of reproduce table1 and risk")
+        if args.experiment in ("table1", "risk") and args.name is not None:
+            parser.error(f"reproduce {args.experiment} takes no NAME (got {args.name!r})")
         return _reproduce(args)
     if args.command == "report":
         return _report(args)

@@ -13,7 +13,7 @@ from rs3kit.experiments.sweep import METHODS, ResultStore, bootstrap_interval
 from rs3kit.experiments.table1 import Table1Row, format_table1
 from rs3kit.risk import CVaR, VaR
 
-__all__ = ["ReportRow", "summarise", "write_report"]
+__all__ = ["ReportRow", "RiskDifference", "risk_differences", "summarise", "write_report"]
 
 
 @dataclass(frozen=True)
@@ -47,8 +47,99 @@ class ReportRow:
     cvar_ci: tuple[float, float]
 
 
+@dataclass(frozen=True)
+class RiskDifference:
+    """RS3 against the risk-neutral baseline in one setting, on the same seeds.
+
+    Parameters
+    ----------
+    system : str
+        The system.
+    noise : float
+        The control-noise standard deviation.
+    episodes : int
+        Episodes both methods ran (the same seeds).
+    cvar_rs3, cvar_mppi : float
+        CVaR(0.9) of the episode costs of RS3 (CVaR-optimising) and MPPI
+        (expectation-optimising).
+    cvar_difference : float
+        ``cvar_rs3 - cvar_mppi``: negative where CVaR optimisation lowers
+        the tail.
+    cvar_difference_ci : tuple of float
+        Its 90 % paired-bootstrap interval (episodes resampled together).
+    mean_difference : float
+        The difference of the means.
+    mean_difference_ci : tuple of float
+        Its 90 % paired-bootstrap interval.
+    """
+
+    system: str
+    noise: float
+    episodes: int
+    cvar_rs3: float
+    cvar_mppi: float
+    cvar_difference: float
+    cvar_difference_ci: tuple[float, float]
+    mean_difference: float
+    mean_difference_ci: tuple[float, float]
+
+
 def _cvar(costs: np.ndarray) -> float:
     return float(CVaR(0.9)(costs[None])[0])
+
+
+def risk_differences(store: ResultStore, keys: set[str] | None = None) -> list[RiskDifference]:
+    """RS3 minus MPPI in every setting where both ran on the same seeds.
+
+    Parameters
+    ----------
+    store : ResultStore
+        A sweep's results.
+    keys : set of str, optional
+        Only these tasks.
+
+    Returns
+    -------
+    list of RiskDifference
+        Sorted by system and noise; empty where no setting has both methods.
+    """
+    paired: dict[tuple[str, float], dict[str, dict[int, float]]] = {}
+    for result in store.results():
+        if keys is not None and result["key"] not in keys:
+            continue
+        cell = paired.setdefault((result["system"], float(result["noise"])), {})
+        cell.setdefault(result["method"], {})[int(result["seed"])] = float(result["cost"])
+    differences = []
+    for (system, noise), methods in sorted(
+        paired.items(), key=lambda i: (i[0][0] != "pendulum", i[0][1])
+    ):
+        if "RS3" not in methods or "MPPI" not in methods:
+            continue
+        seeds = sorted(set(methods["RS3"]) & set(methods["MPPI"]))
+        if not seeds:
+            continue
+        costs = np.array([[methods["RS3"][s], methods["MPPI"][s]] for s in seeds])
+
+        def cvar_gap(rows: np.ndarray) -> float:
+            return _cvar(rows[:, 0]) - _cvar(rows[:, 1])
+
+        def mean_gap(rows: np.ndarray) -> float:
+            return float(rows[:, 0].mean() - rows[:, 1].mean())
+
+        differences.append(
+            RiskDifference(
+                system=system,
+                noise=noise,
+                episodes=len(seeds),
+                cvar_rs3=_cvar(costs[:, 0]),
+                cvar_mppi=_cvar(costs[:, 1]),
+                cvar_difference=cvar_gap(costs),
+                cvar_difference_ci=bootstrap_interval(costs, cvar_gap),
+                mean_difference=mean_gap(costs),
+                mean_difference_ci=bootstrap_interval(costs, mean_gap),
+            )
+        )
+    return differences
 
 
 def _costs(
@@ -102,6 +193,9 @@ def summarise(store: ResultStore, keys: set[str] | None = None) -> list[ReportRo
 
 def write_report(directory: str | Path) -> Path:
     """Write ``report.md``, ``report.json`` and cost histograms from a stored sweep.
+
+    Where RS3 and MPPI ran on the same seeds, the report also gives their
+    CVaR difference with a paired-bootstrap interval (and ``risk.json``).
 
     Parameters
     ----------
@@ -170,11 +264,30 @@ def write_report(directory: str | Path) -> Path:
             f"[{r.cvar_ci[0]:.1f}, {r.cvar_ci[1]:.1f}] |"
         )
     lines += ["", "```", format_table1(table_rows), "```", ""]
+    differences = risk_differences(store)
+    if differences:
+        lines += [
+            "## Risk sensitivity: RS3 (CVaR) minus MPPI (mean), same seeds",
+            "",
+            "| system | noise | episodes | CVaR RS3 | CVaR MPPI | difference [90 % CI] "
+            "| mean difference [90 % CI] |",
+            "|---|---|---|---|---|---|---|",
+        ]
+        for d in differences:
+            lines.append(
+                f"| {d.system} | {d.noise} | {d.episodes} | {d.cvar_rs3:.1f} | "
+                f"{d.cvar_mppi:.1f} | {d.cvar_difference:+.1f} [{d.cvar_difference_ci[0]:+.1f}, "
+                f"{d.cvar_difference_ci[1]:+.1f}] | {d.mean_difference:+.1f} "
+                f"[{d.mean_difference_ci[0]:+.1f}, {d.mean_difference_ci[1]:+.1f}] |"
+            )
+        lines.append("")
     for (system, noise, method), values in sorted(costs.items()):
         name = f"costs_{system}_{noise}_{method.replace(' ', '-')}.png"
         plot_cost_histogram(values, folder / name)
         lines.append(f"![{system} s={noise} {method}]({name})")
     (folder / "report.json").write_text(json.dumps([asdict(r) for r in rows], indent=1))
+    if differences:
+        (folder / "risk.json").write_text(json.dumps([asdict(d) for d in differences], indent=1))
     target = folder / "report.md"
     target.write_text("\n".join(lines) + "\n")
     return target

@@ -137,6 +137,7 @@ def table1_tasks(
     *,
     seed: int = 1000,
     cells: Iterable[tuple[str, float]] = SETTINGS,
+    methods: Iterable[str] = METHODS,
     settings: str = DEFAULT_SETTINGS,
     noise_model: str | None = None,
 ) -> list[EpisodeTask]:
@@ -151,6 +152,8 @@ def table1_tasks(
         The first seed.
     cells : iterable of (str, float), optional
         ``(system, noise)`` pairs (all of Table 1 by default).
+    methods : iterable of str, optional
+        Some of :data:`METHODS` (all by default).
     settings : str, default DEFAULT_SETTINGS
         The controllers: a packaged name or a settings file's path.
     noise_model : {"clipped", "unclipped"}, optional
@@ -173,7 +176,7 @@ def table1_tasks(
     return [
         EpisodeTask(system, float(noise), method, seed + e, str(settings), chosen)
         for system, noise in cells
-        for method in METHODS
+        for method in tuple(methods)
         for e in range(episodes)
     ]
 
@@ -641,10 +644,11 @@ def bootstrap_interval(
 
     Parameters
     ----------
-    costs : ndarray of shape (E,)
-        Episode costs.
+    costs : ndarray of shape (E,) or (E, k)
+        Episode costs; with ``k`` columns (``k`` methods on the same seeds)
+        the rows are resampled together, a paired bootstrap.
     statistic : callable
-        ``statistic(costs (E,)) -> float``.
+        ``statistic(costs (E,) or (E, k)) -> float``.
     level : float, default 0.9
         The interval's coverage.
     resamples : int, default 2000
@@ -660,12 +664,12 @@ def bootstrap_interval(
     Raises
     ------
     ValueError
-        If ``costs`` is empty or not 1-D, ``level`` is not in (0, 1) or
-        ``resamples < 1``.
+        If ``costs`` is empty or not 1-D or 2-D, ``level`` is not in (0, 1)
+        or ``resamples < 1``.
     """
     costs = real_array(costs, "costs")
-    if costs.ndim != 1 or costs.shape[0] == 0:
-        message = f"costs must be a non-empty 1-D array, got shape {costs.shape}"
+    if costs.ndim not in (1, 2) or costs.shape[0] == 0 or costs.size == 0:
+        message = f"costs must be a non-empty (E,) or (E, k) array, got shape {costs.shape}"
         raise ValueError(message)
     check_no_nan(costs, "costs")
     level = check_real(level, "level", low=0.0, high=1.0, low_open=True, high_open=True)

@@ -33,10 +33,16 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from rs3kit._validation import check_noise_model, check_positive_int, check_real
-from rs3kit.experiments.comparison import ComparisonSetup, make_controller, run_episode
-from rs3kit.experiments.settings import POLICIES, CellSettings, Settings
+from rs3kit.experiments.comparison import (
+    PAPER_TABLE1,
+    ComparisonSetup,
+    make_controller,
+    run_episode,
+)
+from rs3kit.experiments.settings import POLICIES, CellSettings, Settings, load_settings
 from rs3kit.risk import CVaR
 from rs3kit.sim import episode_streams
 from rs3kit.systems import CartPole, Pendulum
@@ -45,13 +51,17 @@ __all__ = [
     "TUNING_SEED",
     "TuningStudy",
     "best_cell",
+    "budget_curve",
     "budget_ms",
+    "cell_params",
     "export_settings",
     "measure_warm_step",
     "suggest_cell",
     "tune",
     "tuning_report",
 ]
+
+FloatArray = NDArray[np.float64]
 
 #: The first tuning seed: tuning episodes use seeds 5000, 5001, ...
 TUNING_SEED = 5000
@@ -109,6 +119,9 @@ class TuningStudy:
         The first tuning seed.
     budget_ms : float, optional
         The warm-step budget (the model's time step by default).
+    steps : int, optional
+        Episode length (the task's by default: 100 pendulum steps, 150
+        cart-pole steps); shorter episodes make quick trial runs.
     """
 
     system: str
@@ -118,6 +131,7 @@ class TuningStudy:
     episodes: int
     seed: int = TUNING_SEED
     budget_ms: float | None = None
+    steps: int | None = None
 
     def __post_init__(self) -> None:
         """Validate the fields.
@@ -140,6 +154,8 @@ class TuningStudy:
         if self.budget_ms is None:
             object.__setattr__(self, "budget_ms", budget_ms(self.system))
         check_real(self.budget_ms, "budget_ms", low=0.0, low_open=True)
+        if self.steps is not None:
+            check_positive_int(self.steps, "steps")
 
     @property
     def name(self) -> str:
@@ -168,6 +184,7 @@ class TuningStudy:
             "episodes": self.episodes,
             "seed": self.seed,
             "budget_ms": self.budget_ms,
+            "steps": self.steps,
         }
 
 
@@ -204,7 +221,7 @@ def suggest_cell(trial: Any, study: TuningStudy) -> CellSettings:
         n_samples=trial.suggest_categorical("n_samples", [64, 128, 256, 512, 1024, 2048]),
         n_scenarios=trial.suggest_categorical("n_scenarios", [4, 8, 16, 32, 64]),
         n_iterations=n_iterations,
-        first_iterations=trial.suggest_int("first_iterations", 10, 100, step=10),
+        first_iterations=trial.suggest_int("first_iterations", 10, 60, step=10),
         kappa=trial.suggest_float("kappa", 0.01, 100.0, log=True),
         sampling_variance=trial.suggest_float("sampling_variance", 0.1, bound**2, log=True),
         gain_variance=trial.suggest_float("gain_variance", 1e-3, 10.0, log=True)
@@ -219,8 +236,43 @@ def suggest_cell(trial: Any, study: TuningStudy) -> CellSettings:
     )
 
 
+def cell_params(cell: CellSettings) -> dict[str, Any]:
+    """The search-space parameters that give a cell (to enqueue it as a trial).
+
+    Parameters
+    ----------
+    cell : CellSettings
+        A cell of the same system and policy as the study's.
+
+    Returns
+    -------
+    dict
+        Optuna parameter values of :func:`suggest_cell`.
+    """
+    params: dict[str, Any] = {
+        "horizon": cell.horizon,
+        "n_iterations": cell.n_iterations,
+        "step_power": cell.step_power,
+        "n_samples": cell.n_samples,
+        "n_scenarios": cell.n_scenarios,
+        "first_iterations": cell.first_iterations,
+        "kappa": cell.kappa,
+        "sampling_variance": cell.sampling_variance,
+        "step_scale": cell.step_scale,
+        "polyak_from": cell.polyak_from,
+    }
+    if cell.policy == "linear_feedback":
+        params["gain_variance"] = cell.gain_variance
+    else:
+        params["sampling"] = cell.sampling
+    return params
+
+
 def measure_warm_step(setup: ComparisonSetup, *, solves: int = 6, seed: int = TUNING_SEED) -> float:
-    """The median time of a warm solve, from the start state, after one cold one.
+    """The median time of a warm solve, from the start state, after a first one.
+
+    The first solve runs ``n_iterations`` (not the cold start's
+    ``first_iterations``): only the warm solves are timed.
 
     Parameters
     ----------
@@ -236,11 +288,12 @@ def measure_warm_step(setup: ComparisonSetup, *, solves: int = 6, seed: int = TU
     float
         Milliseconds.
     """
-    controller = make_controller(setup)
+    warm_only = replace(setup.controller, first_iterations=setup.controller.n_iterations)
+    controller = make_controller(replace(setup, controller=warm_only))
     _, controller_seed = episode_streams(seed)
     controller.reset(controller_seed)
     state = np.array(setup.x0)
-    controller.act(state)  # the cold first solve
+    controller.act(state)  # the first solve (kernel warm-up), not timed
     times = []
     for _ in range(check_positive_int(solves, "solves")):
         start = time.perf_counter()
@@ -263,6 +316,8 @@ def _objective(study: TuningStudy, optuna: Any) -> Any:
         trial.set_user_attr("budget_ms", budget)
         cell = suggest_cell(trial, study)
         setup = cell.setup(study.noise, noise_model=study.noise_model)
+        if study.steps is not None:
+            setup = replace(setup, steps=study.steps)
         probe = measure_warm_step(setup, seed=study.seed)
         if probe > budget:
             measured(trial, probe)
@@ -291,8 +346,8 @@ def _open_study(storage: str, name: str, *, sampler_seed: int | None = None) -> 
     """Load (or create) a study with rs3kit's sampler and pruner."""
     optuna = _optuna()
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    sampler = optuna.samplers.TPESampler(seed=sampler_seed, n_startup_trials=8)
-    pruner = optuna.pruners.MedianPruner(n_startup_trials=4, n_warmup_steps=2)
+    sampler = optuna.samplers.TPESampler(seed=sampler_seed, n_startup_trials=5, multivariate=True)
+    pruner = optuna.pruners.MedianPruner(n_startup_trials=4, n_warmup_steps=3)
     return optuna.create_study(
         storage=storage,
         study_name=name,
@@ -311,6 +366,8 @@ def tune(
     name: str | None = None,
     sampler_seed: int | None = None,
     callback: Any = None,
+    timeout: float | None = None,
+    start_from: CellSettings | None = None,
 ) -> Any:
     """Run (or resume) a study: ``trials`` more trials, stored in ``storage``.
 
@@ -329,6 +386,14 @@ def tune(
         trials, so only a fresh one repeats exactly).
     callback : callable, optional
         Called as ``callback(study, frozen_trial)`` after every trial.
+    timeout : float, optional
+        Start no new trial after this many seconds (the running one
+        finishes).
+    start_from : CellSettings, optional
+        The second trial of a new study: :func:`best_cell` of a neighbouring
+        study passes on what it found. The first is always the hand
+        settings' nearest cell, so a study's best is never worse than them on
+        the tuning seeds.
 
     Returns
     -------
@@ -344,6 +409,8 @@ def tune(
         Without Optuna.
     """
     trials = check_positive_int(trials, "trials")
+    if timeout is not None:
+        timeout = check_real(timeout, "timeout", low=0.0, low_open=True)
     optuna_study = _open_study(storage, name or study.name, sampler_seed=sampler_seed)
     wanted = study.attributes()
     stored = {key: optuna_study.user_attrs.get(key) for key in wanted}
@@ -357,6 +424,18 @@ def tune(
             f"(stored, asked): {differ}; choose another --study name"
         )
         raise ValueError(message)
+    if not optuna_study.trials:
+        hand = load_settings("hand").cell(study.system, study.noise, study.policy)
+        for first in (hand, start_from):
+            if first is None:
+                continue
+            if (first.system, first.policy) != (study.system, study.policy):
+                message = (
+                    f"start_from is a {first.system} {first.policy} cell; the study tunes "
+                    f"{study.system} with {study.policy}"
+                )
+                raise ValueError(message)
+            optuna_study.enqueue_trial(cell_params(first), skip_if_exists=True)
     optuna = _optuna()
     objective = _objective(study, optuna)
     previous = os.environ.get("RS3KIT_NUM_THREADS")
@@ -366,8 +445,11 @@ def tune(
         optuna_study.optimize(
             objective,
             n_trials=trials,
+            timeout=timeout,
             callbacks=[callback] if callback is not None else None,
-            catch=(),
+            # A trial whose controller raises is stored as failed, with its
+            # reason, and the study goes on (the report counts them).
+            catch=(ValueError, ArithmeticError),
         )
     finally:
         if previous is None:
@@ -418,6 +500,7 @@ def best_cell(optuna_study: Any, storage: str = "") -> CellSettings:
         episodes=attributes["episodes"],
         seed=attributes["seed"],
         budget_ms=attributes["budget_ms"],
+        steps=attributes.get("steps"),
     )
 
     cell = suggest_cell(optuna.trial.FixedTrial(best.params), tuning)
@@ -507,15 +590,84 @@ def export_settings(
     )
 
 
+def budget_curve(optuna_study: Any) -> tuple[FloatArray, FloatArray]:
+    """The lowest CVaR a study reached within each warm-step time.
+
+    Parameters
+    ----------
+    optuna_study : optuna.Study
+        A study made by :func:`tune`.
+
+    Returns
+    -------
+    step_ms : ndarray of shape (P,)
+        Warm-step times of the complete trials that set a new lowest CVaR,
+        increasing.
+    cvar : ndarray of shape (P,)
+        That lowest CVaR, decreasing.
+    """
+    optuna = _optuna()
+    done = optuna_study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,))
+    points = sorted((t.user_attrs[_WARM], t.value) for t in done if _WARM in t.user_attrs)
+    steps, values, best = [], [], np.inf
+    for step, value in points:
+        if value < best:
+            best = value
+            steps.append(step)
+            values.append(value)
+    return np.array(steps, dtype=np.float64), np.array(values, dtype=np.float64)
+
+
+def _budget_curve(optuna_study: Any, plt: Any) -> Any:
+    """Every complete trial's CVaR against its warm step, the curve and the budget."""
+    optuna = _optuna()
+    attributes = optuna_study.user_attrs
+    done = optuna_study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,))
+    points = np.array([(t.user_attrs[_WARM], t.value) for t in done if _WARM in t.user_attrs])
+    with plt.style.context("default"):  # Optuna's own plots switch to ggplot
+        figure, axes = plt.subplots(figsize=(6.4, 4.0))
+        axes.scatter(points[:, 0], points[:, 1], s=14, color="0.55", label="complete trials")
+        steps, values = budget_curve(optuna_study)
+        budget = attributes.get("budget_ms")
+        right = max(float(budget or 0.0), float(points[:, 0].max()))
+        axes.step(
+            [*steps, right],
+            [*values, values[-1]],
+            where="post",
+            color="C0",
+            label="lowest CVaR within the time",
+        )
+        if budget:
+            axes.axvline(budget, color="C3", linestyle="--", label=f"budget {budget:g} ms")
+        low = float(values.min())
+        paper = PAPER_TABLE1.get(attributes.get("system"), {}).get("RS3", {})
+        if attributes.get("noise") in paper:
+            cvar = paper[attributes["noise"]][2]
+            low = min(low, cvar)
+            axes.axhline(cvar, color="C2", linestyle=":", label=f"paper's RS3 CVaR {cvar}")
+        axes.set_xscale("log")
+        top = float(np.percentile(points[:, 1], 75)) if len(points) > 3 else float(values.max())
+        axes.set_ylim(low - 0.03 * abs(low), max(top, float(values.max())) * 1.03)
+        axes.set_xlabel("warm step (ms, one thread)")
+        axes.set_ylabel("CVaR(0.9) on the tuning seeds")
+        axes.set_title(f"{optuna_study.study_name}: budget curve")
+        axes.grid(alpha=0.3)
+        axes.legend(fontsize=8)
+    return figure
+
+
 def tuning_report(storage: str, out: Path, *, studies: list[str] | None = None) -> str:
-    """The best trials of every study, and Optuna's importance and history plots.
+    """The best trials of every study, its budget curve, Optuna's importance and history plots.
 
     Parameters
     ----------
     storage : str
         The Optuna storage URL.
     out : pathlib.Path
-        Folder for ``STUDY-history.png`` and ``STUDY-importance.png``.
+        Folder for ``STUDY-history.png``, ``STUDY-importance.png`` and
+        ``STUDY-budget.png`` (every complete trial's CVaR against its warm
+        step, with the lowest CVaR reached within each step time: the budget
+        curve).
     studies : list of str, optional
         Only these studies (all by default).
 
@@ -570,10 +722,17 @@ def tuning_report(storage: str, out: Path, *, studies: list[str] | None = None) 
         if len(ranked) >= 2:
             plots.append(("importance", plot_param_importances, "parameter importance (fANOVA)"))
         for suffix, plot, title in plots:
-            with warnings.catch_warnings():  # Optuna marks its matplotlib plots experimental
+            # Optuna marks its matplotlib plots experimental and switches the style to
+            # ggplot: the context restores the caller's style afterwards.
+            with warnings.catch_warnings(), plt.style.context("default"):
                 warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
                 axes = plot(loaded)
-            axes.set_title(f"{loaded.study_name}: {title}")
-            axes.figure.savefig(out / f"{safe}-{suffix}.png", dpi=110, bbox_inches="tight")
-            plt.close(axes.figure)
+                for where in ("left", "right"):  # Optuna's own titles
+                    axes.set_title("", loc=where)
+                axes.set_title(f"{loaded.study_name}: {title}")
+                axes.figure.savefig(out / f"{safe}-{suffix}.png", dpi=110, bbox_inches="tight")
+                plt.close(axes.figure)
+        figure = _budget_curve(loaded, plt)
+        figure.savefig(out / f"{safe}-budget.png", dpi=110, bbox_inches="tight")
+        plt.close(figure)
     return "\n".join(lines)

@@ -1,16 +1,20 @@
 """The comparison settings build the controllers they describe."""
 
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from rs3kit.experiments import (
     PAPER_TABLE1,
+    POLICIES,
     SETTINGS,
     cartpole_setup,
+    load_settings,
     make_controller,
     pendulum_setup,
+    settings_toml,
 )
 from rs3kit.sampling import Gaussian, TruncatedGaussian
 
@@ -38,3 +42,106 @@ def test_sampling_choice(sampling: str, kind: type) -> None:
     assert -10.0 <= u[0] <= 10.0
     with pytest.raises(ValueError, match="sampling"):
         make_controller(replace(setup, sampling="uniform"))
+
+
+def test_the_hand_settings_are_the_first_builds_and_cover_every_cell() -> None:
+    hand = load_settings("hand")
+    assert hand.noise_model == "clipped"
+    for system, noise in SETTINGS:
+        for policy in POLICIES:
+            cell = hand.cell(system, noise, policy)
+            assert (cell.system, cell.noise, cell.policy) == (system, noise, policy)
+            assert cell.provenance["source"].startswith("hand search")
+    pendulum = pendulum_setup(3.0, settings="hand")
+    assert (pendulum.horizon, pendulum.controller.n_samples) == (6, 128)
+    assert pendulum.controller.n_scenarios == 16
+    low = pendulum_setup(2.0, settings="hand")
+    assert (low.horizon, low.controller.n_samples, low.controller.n_scenarios) == (10, 256, 8)
+    cart = cartpole_setup(1.0, settings="hand", policy="linear_feedback")
+    assert (cart.horizon, cart.sampling_variance, cart.gain_variance) == (40, 9.0, 1.0)
+    assert pendulum_setup(2.0, policy="linear_feedback", settings="hand").gain_variance == 0.1
+    for setup in (pendulum, low, cart):
+        assert setup.controller.n_iterations == 4
+        assert setup.controller.first_iterations == 40
+        assert setup.controller.polyak_from == 0.5
+        assert setup.kappa == 1.0
+
+
+def test_a_noise_between_cells_takes_the_nearest_and_the_noise_model_can_be_chosen() -> None:
+    hand = load_settings("hand")
+    assert hand.cell("pendulum", 0.0).noise == 0.3
+    assert hand.cell("pendulum", 2.4).noise == 2.0
+    assert hand.cell("pendulum", 2.6).noise == 3.0
+    assert hand.cell("cartpole", 9.0).noise == 2.0
+    setup = hand.setup("pendulum", 2.6, noise_model="unclipped")
+    assert (setup.noise, setup.noise_model, setup.horizon) == (2.6, "unclipped", 6)
+    assert make_controller(setup).rollout.noise_model == "unclipped"
+    assert make_controller(hand.setup("pendulum", 2.6)).rollout.noise_model == "clipped"
+
+
+def test_settings_round_trip_through_toml(tmp_path: Path) -> None:
+    hand = load_settings("hand")
+    path = tmp_path / "copy.toml"
+    path.write_text(settings_toml(hand))
+    copy = load_settings(path)
+    assert copy == hand
+    assert [c.provenance for c in copy.cells] == [c.provenance for c in hand.cells]
+
+
+def _file(tmp_path: Path, text: str) -> Path:
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    return path
+
+
+CELL = """
+[[cell]]
+system = "pendulum"
+noise = 1.0
+policy = "open_loop"
+horizon = 10
+n_samples = 256
+n_scenarios = 8
+n_iterations = 4
+first_iterations = 40
+kappa = 1.0
+sampling_variance = 4.0
+gain_variance = 1.0
+"""
+HEAD = 'name = "mine"\nnoise_model = "clipped"\n'
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        ("name = ", "not valid TOML"),
+        ('noise_model = "clipped"\n' + CELL, "needs a string 'name'"),
+        (HEAD, r"needs at least one \[\[cell\]\] table"),
+        (HEAD + "colour = 1\n" + CELL, r"unknown keys \['colour'\]"),
+        (HEAD + CELL + "colour = 1\n", r"cell 1: unknown keys \['colour'\]"),
+        (HEAD + CELL.replace("n_samples = 256", "n_samples = 0"), "cell 1 .*n_samples"),
+        (HEAD + CELL.replace("horizon = 10", "horizon = 2.5"), "cell 1 .*horizon"),
+        (HEAD + CELL.replace("kappa = 1.0", "kappa = -1.0"), "cell 1 .*kappa"),
+        (HEAD + CELL.replace('"open_loop"', '"neural"'), "cell 1 .*policy"),
+        (HEAD + CELL.replace('"pendulum"', '"acrobot"'), "cell 1 .*system"),
+        (HEAD + CELL + "step_power = 2.0\n", "step_power must be 0"),
+        (HEAD + CELL + "polyak_from = 1.0\n", "polyak_from"),
+        (HEAD + CELL.replace("horizon = 10\n", ""), "cell 1 .*horizon"),
+        (HEAD + CELL + CELL, r"more than one cell for \[\('pendulum', 1.0, 'open_loop'\)\]"),
+        (HEAD.replace('"clipped"', '"after"') + CELL, "noise_model"),
+    ],
+)
+def test_a_bad_settings_file_is_refused_with_the_place(
+    tmp_path: Path, text: str, match: str
+) -> None:
+    with pytest.raises(ValueError, match=match):
+        load_settings(_file(tmp_path, text))
+
+
+def test_unknown_settings_and_cells_are_named(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match=r"neither packaged .*hand.* nor a file"):
+        load_settings("hnad")
+    only = load_settings(_file(tmp_path, HEAD + CELL))
+    with pytest.raises(KeyError, match="no cell for cartpole with open_loop"):
+        only.cell("cartpole", 1.0)
+    assert only.setup("pendulum", 3.0).noise == 3.0

@@ -235,7 +235,7 @@ def test_sweep_helpers_reject_empty_or_negative_sizes() -> None:
         table1_tasks(-3)
     with pytest.raises(TypeError, match="seed must be an integer"):
         table1_tasks(1, seed=1.5)
-    with pytest.raises(ValueError, match="non-empty 1-D"):
+    with pytest.raises(ValueError, match=r"non-empty \(E,\) or \(E, k\)"):
         bootstrap_interval(np.array([]), np.mean)
     with pytest.raises(ValueError, match="level"):
         bootstrap_interval(np.ones(3), np.mean, level=1.0)

@@ -202,3 +202,26 @@ def test_a_crashed_worker_is_replaced_and_its_tasks_rerun(
     assert (tmp_path / "marker").exists()  # a worker really died
     assert (summary.completed, summary.failed) == (len(TASKS), 0)
     assert sorted(_costs(store)) == sorted(task.key for task in TASKS)
+
+
+def test_reproduce_risk_compares_rs3_and_mppi_on_the_same_seeds(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "out"
+    command = ["reproduce", "risk", "--episodes", "2", "--settings", "hand", "--out", str(out)]
+    assert main(command) == 0
+    printed = capsys.readouterr().out
+    assert "Risk sensitivity: RS3 (CVaR 0.9) against MPPI (mean), 2 episodes" in printed
+    assert "pend 3.0" in printed
+    assert "cart 2.0" in printed
+    assert "8 episodes run" in printed
+    folder = out / "risk" / "hand-clipped"
+    saved = json.loads((folder / "risk.json").read_text())
+    assert [(d["system"], d["noise"], d["episodes"]) for d in saved] == [
+        ("pendulum", 3.0, 2),
+        ("cartpole", 2.0, 2),
+    ]
+    for d in saved:
+        assert d["cvar_difference"] == pytest.approx(d["cvar_rs3"] - d["cvar_mppi"])
+    methods = {json.loads(p.read_text())["method"] for p in (folder / "done").glob("*.json")}
+    assert methods == {"RS3", "MPPI"}

@@ -209,3 +209,22 @@ def test_narrow_box_step_moves_the_right_way() -> None:
     moved = dist.step(np.array([1e-6]), 0.5)
     assert moved.loc[0] > 0.0
     assert moved.mean[0] > dist.mean[0]
+
+
+def test_a_location_held_at_the_edge_survives_the_natural_round_trip() -> None:
+    # A step far past the box clamps the location to lower - 30 sigma; the
+    # Polyak average rebuilds it as sigma^2 (loc / sigma^2), which rounds past
+    # that edge (for this variance on every try). It must be clamped, not
+    # refused: a tuning study's controller once stopped on it.
+    variance = 13.26920926989762
+    dist = TruncatedGaussian(
+        np.zeros(10), np.full(10, variance), -np.full(10, 10.0), np.full(10, 10.0)
+    )
+    edge = -10.0 - 30.0 * np.sqrt(variance)
+    held = dist.step(np.full(10, -1e6), 1.0)
+    np.testing.assert_array_equal(held.loc, np.full(10, edge))
+    assert (held.natural_parameters * variance < edge).any()  # the rounding it meets
+    rebuilt = held.with_natural_parameters(held.natural_parameters)
+    np.testing.assert_array_equal(rebuilt.loc, held.loc)
+    with pytest.raises(ValueError, match="within 30 standard deviations"):
+        held.with_natural_parameters(held.natural_parameters * 1.001)
