@@ -278,7 +278,8 @@ def _parser() -> argparse.ArgumentParser:
         type=Path,
         default=None,
         metavar="FILE",
-        help="write a settings TOML from the best feasible trial of every study",
+        help="write a settings TOML from the best feasible trial of every study (cells "
+        "no study tuned keep the hand settings)",
     )
     tune.add_argument(
         "--out", type=Path, default=Path("rs3kit-output"), help="--report: folder of the plots"
@@ -309,7 +310,7 @@ def _setting_arguments(command: argparse.ArgumentParser) -> None:
     command.add_argument(
         "--settings",
         type=_settings,
-        default=DEFAULT_SETTINGS,
+        default=None,
         metavar="NAME|FILE",
         help=f"controller settings: {' or '.join(PACKAGED)} (packaged) or a TOML file "
         f"(default {DEFAULT_SETTINGS})",
@@ -599,9 +600,15 @@ def _tune(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
         return 0
     noise_model = args.noise_model or load_settings(DEFAULT_SETTINGS).noise_model
     if args.export is not None:
-        settings = export_settings(args.storage, noise_model=noise_model, studies=studies)
+        settings = export_settings(
+            args.storage,
+            noise_model=noise_model,
+            studies=studies,
+            fallback=load_settings("hand"),
+        )
         args.export.write_text(settings_toml(settings))
-        print(f"wrote {len(settings.cells)} tuned cells to {args.export}")
+        tuned = sum("not_tuned" not in cell.provenance for cell in settings.cells)
+        print(f"wrote {args.export}: {tuned} tuned cells, {len(settings.cells) - tuned} from hand")
         return 0
     if args.system is None or args.noise is None:
         parser.error("tune needs SYSTEM and --noise (or --report or --export)")
@@ -714,6 +721,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _dispatch(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     """Run the chosen command; return its exit status."""
+    if args.command in ("run", "reproduce") and getattr(args, "experiment", None) != "belief":
+        args.settings = args.settings or DEFAULT_SETTINGS
     if args.command == "run":
         return _run(args)
     if args.command == "reproduce":
@@ -723,7 +732,7 @@ def _dispatch(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
                 f"(got {args.name!r})"
             )
         if args.experiment == "belief" and (
-            args.settings != DEFAULT_SETTINGS or args.noise_model is not None
+            args.settings is not None or args.noise_model is not None
         ):
             parser.error("--settings and --noise-model are options of reproduce table1 and risk")
         if args.experiment in ("table1", "risk") and args.name is not None:

@@ -1,5 +1,6 @@
 """The ``rs3kit`` command."""
 
+import json
 import subprocess
 import sys
 
@@ -147,19 +148,50 @@ def _exit_code(argv: list[str]) -> int:
         (["reproduce", "table1", "--scheduler", "localhost"], 2, "--scheduler"),
         (["reproduce", "belief"], 2, "NAME"),
         (["reproduce", "table1", "extra"], 2, "takes no NAME"),
+        (["reproduce", "risk", "extra"], 2, "reproduce risk takes no NAME"),
+        (["run", "--settings", "hnad"], 2, "'hnad' is neither packaged settings"),
+        (["run", "--noise-model", "after"], 2, "--noise-model: invalid choice: 'after'"),
+        (["run", "--policy", "neural"], 2, "--policy: invalid choice"),
+        (["reproduce", "belief", "all", "--settings", "hand"], 2, "options of reproduce table1"),
+        (["reproduce", "belief", "all", "--noise-model", "clipped"], 2, "options of reproduce"),
+        (["tune", "pendulum", "--noise", "1"], 2, "--storage"),
+        (["tune", "pendulum", "--noise", "1", "--storage", "x.db"], 2, "sqlite:///FILE"),
+        (
+            ["tune", "--report", "--export", "f.toml", "--storage", "sqlite:///t.db"],
+            2,
+            "not allowed",
+        ),
+        (
+            ["tune", "pendulum", "--noise", "1", "--minutes", "0", "--storage", "sqlite:///t.db"],
+            2,
+            "--minutes",
+        ),
     ],
 )
 def test_usage_errors_are_one_line_with_status_2(capsys, argv, status, match) -> None:
     assert match in _one_line_error(capsys, _exit_code(argv), status)
 
 
+def test_run_takes_the_policy_settings_and_noise_model(tmp_path, capsys) -> None:
+    out = tmp_path / "run"
+    argv = ["run", "--episodes", "1", "--steps", "3", "--no-figures", "--out", str(out)]
+    argv += ["--policy", "linear_feedback", "--settings", "hand", "--noise-model", "unclipped"]
+    assert main(argv) == 0
+    printed = capsys.readouterr().out
+    assert "noise s = 1.0 (unclipped)" in printed
+    assert "linear-feedback policy, settings hand" in printed
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["settings"] == "hand"
+    assert summary["config"]["policy"] == "linear_feedback"
+    assert summary["config"]["noise_model"] == "unclipped"
+    assert summary["config"]["gain_variance"] == 0.1  # the hand feedback cell
+
+
 def test_report_on_a_file_or_an_empty_folder_is_one_line(tmp_path, capsys) -> None:
     file = tmp_path / "table1.json"
     file.write_text("[]")
     assert "is not a folder" in _one_line_error(capsys, _exit_code(["report", str(file)]), 1)
-    assert "no stored results" in _one_line_error(
-        capsys, _exit_code(["report", str(tmp_path)]), 1
-    )
+    assert "no stored results" in _one_line_error(capsys, _exit_code(["report", str(tmp_path)]), 1)
     assert not (tmp_path / "done").exists()  # reading a folder creates nothing in it
 
 

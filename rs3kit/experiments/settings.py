@@ -24,6 +24,7 @@ Examples
 from __future__ import annotations
 
 import math
+import re
 import tomllib
 from dataclasses import dataclass, field, fields
 from functools import cache
@@ -376,6 +377,11 @@ def _value(value: object) -> str:
     return f'"{text}"'
 
 
+def _key(key: str) -> str:
+    """A TOML key: bare where it may be, else quoted."""
+    return key if re.fullmatch(r"[A-Za-z0-9_-]+", key) else _value(key)
+
+
 def settings_toml(settings: Settings) -> str:
     """The TOML text of a settings file (what :func:`load_settings` reads back).
 
@@ -401,5 +407,5 @@ def settings_toml(settings: Settings) -> str:
                 lines.append(f"{name} = {_value(getattr(cell, name))}")
         if cell.provenance:
             lines.append("[cell.provenance]")
-            lines += [f"{key} = {_value(value)}" for key, value in cell.provenance.items()]
+            lines += [f"{_key(key)} = {_value(value)}" for key, value in cell.provenance.items()]
     return "\n".join(lines) + "\n"

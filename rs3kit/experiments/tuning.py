@@ -532,6 +532,7 @@ def export_settings(
     description: str = "",
     noise_model: str = "unclipped",
     studies: list[str] | None = None,
+    fallback: Settings | None = None,
 ) -> Settings:
     """Build settings from the best feasible trial of every study in a storage.
 
@@ -547,12 +548,16 @@ def export_settings(
         Only studies of this plant noise model; it becomes the file's.
     studies : list of str, optional
         Only these studies (all by default).
+    fallback : Settings, optional
+        Cells for every Table 1 setting and policy that no study tuned (for
+        instance ``load_settings("hand")``), marked ``not tuned`` in their
+        provenance.
 
     Returns
     -------
     Settings
         One cell per study (a later study of the same cell replaces an
-        earlier one only if its objective is lower).
+        earlier one only if its objective is lower), and the fallback's.
 
     Raises
     ------
@@ -580,6 +585,17 @@ def export_settings(
     if not cells:
         message = f"{storage} holds no study of {noise_model} noise with a feasible trial"
         raise ValueError(message)
+    if fallback is not None:
+        from rs3kit.experiments.table1 import SETTINGS
+
+        for system, noise in SETTINGS:
+            for policy in POLICIES:
+                if (system, noise, policy) not in cells:
+                    cell = fallback.cell(system, noise, policy)
+                    provenance = {**cell.provenance, "not_tuned": f"from {fallback.name!r}"}
+                    cells[(system, noise, policy)] = replace(
+                        cell, noise=noise, provenance=provenance
+                    )
     ordered = sorted(cells.values(), key=lambda c: (c.system != "pendulum", c.noise, c.policy))
     stamp = datetime.now(UTC).strftime("%Y-%m-%d")
     return Settings(

@@ -86,6 +86,9 @@ def test_settings_round_trip_through_toml(tmp_path: Path) -> None:
     copy = load_settings(path)
     assert copy == hand
     assert [c.provenance for c in copy.cells] == [c.provenance for c in hand.cells]
+    odd = replace(hand.cells[0], provenance={"a key": 'with "quotes" \\ and a slash', "n": 3})
+    path.write_text(settings_toml(replace(hand, cells=(odd,))))
+    assert load_settings(path).cells[0].provenance == odd.provenance
 
 
 def _file(tmp_path: Path, text: str) -> Path:

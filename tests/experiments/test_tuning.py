@@ -202,8 +202,11 @@ def test_the_command_tunes_reports_and_exports(
         )
         == 0
     )
-    assert "wrote 1 tuned cells" in capsys.readouterr().out
-    assert load_settings(exported).cells[0].provenance["trials"] == 3
+    assert "1 tuned cells, 13 from hand" in capsys.readouterr().out
+    written = load_settings(exported)
+    assert written.cell("pendulum", 1.0).provenance["trials"] == 3
+    assert written.cell("cartpole", 2.0, "linear_feedback").provenance["not_tuned"] == "from 'hand'"
+    assert written.noise_model == "unclipped"
 
 
 def test_the_command_explains_what_it_needs(
