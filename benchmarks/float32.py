@@ -69,8 +69,8 @@ def accuracy(episodes: int) -> None:
         f"  {'setting':<14}{'mean f64':>10}{'mean f32':>10}{'mean diff':>11}{'max diff':>10}"
         f"{'median':>10}{'strict: max':>13}{'median':>10}"
     )
-    settings = [(f"pendulum {s}", pendulum_setup(s)) for s in (0.3, 1.0, 2.0, 3.0)]
-    settings += [(f"cartpole {s}", cartpole_setup(s)) for s in (0.3, 1.0, 2.0)]
+    settings = [(f"pendulum {s}", pendulum_setup(s, settings="hand")) for s in (0.3, 1.0, 2.0, 3.0)]
+    settings += [(f"cartpole {s}", cartpole_setup(s, settings="hand")) for s in (0.3, 1.0, 2.0)]
     for label, setup in settings:
         setup = replace(setup, controller=replace(setup.controller, kernel_sampling=False))
         double = make_controller(setup)

@@ -29,7 +29,10 @@ def main() -> None:
     print(
         f"{'system':<10}{'N x M x T x K':>18}{'RS3 ms/step':>13}{'MPPI ms/cmd':>13}{'step ratio':>12}{'per sample-step':>17}"
     )
-    for name, setup in (("pendulum", pendulum_setup(1.0)), ("cartpole", cartpole_setup(1.0))):
+    for name, setup in (
+        ("pendulum", pendulum_setup(1.0, settings="hand")),
+        ("cartpole", cartpole_setup(1.0, settings="hand")),
+    ):
         config = setup.controller
         controller = make_controller(setup)
         state = np.array(setup.x0)

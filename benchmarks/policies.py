@@ -39,7 +39,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=30, help="timed batches per path")
     args = parser.parse_args()
     n, m, horizon = 256, 8, 10
-    model, cost = Pendulum(), pendulum_setup(2.0).cost()
+    model, cost = Pendulum(), pendulum_setup(2.0, settings="hand").cost()
     rng = np.random.default_rng(0)
     x0 = np.tile([np.pi, 0.0], (m, 1))
     noise = 2.0 * rng.standard_normal((m, horizon, 1))

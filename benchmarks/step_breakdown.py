@@ -145,7 +145,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=200, help="warm steps per measurement")
     args = parser.parse_args()
-    setup = pendulum_setup(1.0)
+    setup = pendulum_setup(1.0, settings="hand")
     state = np.array(setup.x0)
     controllers = {}
     for label, kernel in (("in-kernel sampling", True), ("numpy sampling", False)):

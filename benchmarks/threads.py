@@ -36,7 +36,10 @@ def _median_step(controller, state: np.ndarray, steps: int) -> float:
 
 def _step_times(steps: int) -> list[tuple[str, float, float]]:
     rows = []
-    for name, setup in (("pendulum", pendulum_setup(1.0)), ("cartpole", cartpole_setup(1.0))):
+    for name, setup in (
+        ("pendulum", pendulum_setup(1.0, settings="hand")),
+        ("cartpole", cartpole_setup(1.0, settings="hand")),
+    ):
         controller = make_controller(setup)
         state = np.array(setup.x0)
         controller.act(state)  # the first, longer solve

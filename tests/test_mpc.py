@@ -52,7 +52,7 @@ def test_closed_loop_cost_is_within_five_percent_of_lqr() -> None:
 
 
 def test_pendulum_swings_up_under_control_noise() -> None:
-    setup = pendulum_setup(noise=1.0)
+    setup = pendulum_setup(noise=1.0, settings="hand")
     small = RS3Config(n_samples=128, n_scenarios=4, n_iterations=2, first_iterations=20)
     from dataclasses import replace
 
@@ -67,7 +67,7 @@ def test_pendulum_swings_up_under_control_noise() -> None:
 
 
 def test_fixed_seed_gives_bit_identical_runs() -> None:
-    setup = pendulum_setup(noise=1.0)
+    setup = pendulum_setup(noise=1.0, settings="hand")
     from dataclasses import replace
 
     setup = replace(
@@ -188,7 +188,7 @@ def test_plant_noise_is_not_the_controllers_exploration_noise(monkeypatch) -> No
         return "trajectory"
 
     monkeypatch.setattr(comparison, "simulate", capture)
-    setup = pendulum_setup(noise=1.0)
+    setup = pendulum_setup(noise=1.0, settings="hand")
     assert run_episode(setup, make_controller(setup), 1000) == "trajectory"
     plant = seen["plant"].standard_normal(200)
     controller = np.random.default_rng(seen["controller"]).standard_normal(200)

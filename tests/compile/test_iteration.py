@@ -341,7 +341,7 @@ def test_only_supported_components_get_a_kernel_iteration(rollout) -> None:
 
 
 def test_the_controller_is_reproducible_from_its_seed_on_both_paths() -> None:
-    setup = pendulum_setup(1.0)
+    setup = pendulum_setup(1.0, settings="hand")
     state = np.array(setup.x0)
     for kernel in (True, False):
         config = replace(setup.controller, kernel_sampling=kernel, first_iterations=5)
@@ -490,7 +490,7 @@ def test_the_kernel_path_checks_what_a_scenario_source_returns() -> None:
             params = np.tile(Pendulum().nominal_parameters, (n_scenarios, 1))
             return self.x0[:n_scenarios], params, None
 
-    setup = pendulum_setup(1.0)
+    setup = pendulum_setup(1.0, settings="hand")
     base = make_controller(setup)
     for x0, error in (
         (np.full((8, 2), np.nan), ValueError),

@@ -19,7 +19,7 @@ from rs3kit.sim import Trajectory, episode_streams, simulate
 
 def test_a_perfect_state_feedback_belief_reproduces_the_known_state_loop() -> None:
     """Sensing the true state exactly, the belief loop is the plain loop, bit for bit."""
-    setup = pendulum_setup(noise=1.0)
+    setup = pendulum_setup(noise=1.0, settings="hand")
     plain = make_controller(setup)
     model = plain.dynamics
     estimator = StateFeedback(model.nx, model.nu, model.nominal_parameters)
@@ -68,7 +68,7 @@ def test_belief_trajectory_round_trips_through_npz(tmp_path: Path) -> None:
 
 
 def test_simulate_needs_an_estimator_stream() -> None:
-    setup = pendulum_setup(noise=1.0)
+    setup = pendulum_setup(noise=1.0, settings="hand")
     controller = make_controller(setup)
     model = controller.dynamics
     with pytest.raises(ValueError, match="estimator_rng"):

@@ -19,7 +19,7 @@ from rs3kit.systems import CartPole, Pendulum
 
 def _controller_episode(steps: int) -> Trajectory:
     setup = replace(
-        pendulum_setup(noise=0.0),
+        pendulum_setup(noise=0.0, settings="hand"),
         steps=steps,
         horizon=30,
         controller=RS3Config(n_samples=512, n_scenarios=1, n_iterations=4, first_iterations=40),
@@ -99,7 +99,7 @@ def cartpole_optimum(guess: Trajectory) -> float:
 
 
 def test_the_cartpole_noise_free_optimum_and_the_controller_gap() -> None:
-    setup = cartpole_setup(noise=0.0)
+    setup = cartpole_setup(noise=0.0, settings="hand")
     episode = run_episode(setup, make_controller(setup), 1000)
     optimum = cartpole_optimum(episode)
     assert optimum == pytest.approx(289.73, abs=0.01)  # the calibration

@@ -14,7 +14,7 @@ def test_linear_feedback_lowers_the_cvar_on_the_noisy_pendulum() -> None:
     Documented margin (docs/experiments.md): feedback's CVaR(0.9) is at
     least 5 below open loop's; measured 178.6 against 193.8.
     """
-    comparison = compare_feedback(pendulum_setup(2.0), episodes=10, seed=1000)
+    comparison = compare_feedback(pendulum_setup(2.0, settings="hand"), episodes=10, seed=1000)
     assert comparison.feedback.cvar < comparison.open_loop.cvar - 5.0
     assert comparison.feedback.mean < comparison.open_loop.mean
 
@@ -36,7 +36,7 @@ def test_a_network_trained_offline_swings_up_without_online_optimisation() -> No
     assert np.isfinite(costs).all()
     # The closed loop on the plant, the network alone choosing each torque.
     model = Pendulum()
-    setup = pendulum_setup(0.0)
+    setup = pendulum_setup(0.0, settings="hand")
     episode = simulate(
         model,
         PolicyController(trained.policy, trained.weights),
