@@ -10,7 +10,8 @@ trained offline by the same search needs no online optimisation at all.
 
 # %%
 # Linear feedback against open-loop plans, the same budget and seeds, on the
-# pendulum under ``N(0, 2^2)`` control noise.
+# pendulum under ``N(0, 2^2)`` control noise, with the first build's ``hand``
+# settings (clipped noise, where their feedback gains were chosen).
 import os
 
 import matplotlib.pyplot as plt
@@ -20,7 +21,8 @@ from rs3kit.experiments import compare_feedback, pendulum_setup
 
 SMOKE = os.environ.get("RS3KIT_TUTORIAL_SMOKE") == "1"
 
-comparison = compare_feedback(pendulum_setup(2.0), episodes=2 if SMOKE else 20, seed=1000)
+setup = pendulum_setup(2.0, settings="hand")
+comparison = compare_feedback(setup, episodes=2 if SMOKE else 20, seed=1000)
 for name, evaluation in (("open loop", comparison.open_loop), ("feedback", comparison.feedback)):
     print(f"{name:<10} mean {evaluation.mean:6.1f}  CVaR(0.9) {evaluation.cvar:6.1f}")
 

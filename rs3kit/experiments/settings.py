@@ -47,10 +47,10 @@ __all__ = [
 ]
 
 #: The settings files that ship with rs3kit, by name.
-PACKAGED: tuple[str, ...] = ("hand",)
+PACKAGED: tuple[str, ...] = ("hand", "tuned")
 
 #: The settings ``rs3kit run`` and ``rs3kit reproduce table1`` use by default.
-DEFAULT_SETTINGS = "hand"
+DEFAULT_SETTINGS = "tuned"
 
 #: The policy classes of a cell.
 POLICIES: tuple[str, ...] = ("open_loop", "linear_feedback")

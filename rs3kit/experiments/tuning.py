@@ -525,6 +525,16 @@ def best_cell(optuna_study: Any, storage: str = "") -> CellSettings:
     return replace(cell, provenance=provenance)
 
 
+def _rank(cell: CellSettings) -> tuple[int, float]:
+    """Order two studies of one cell: more tuning episodes first, then the lower objective.
+
+    A CVaR(0.9) over fewer episodes is a noisier, optimistically chosen
+    estimate, so objectives over different episode counts are not compared.
+    """
+    first, last = (int(seed) for seed in str(cell.provenance["tuning_seeds"]).split("-"))
+    return -(last - first + 1), float(cell.provenance["objective_cvar"])
+
+
 def export_settings(
     storage: str,
     *,
@@ -556,8 +566,9 @@ def export_settings(
     Returns
     -------
     Settings
-        One cell per study (a later study of the same cell replaces an
-        earlier one only if its objective is lower), and the fallback's.
+        One cell per tuned cell: of several studies of one cell, the one
+        with the most tuning episodes, then the lowest objective; and the
+        fallback's.
 
     Raises
     ------
@@ -579,8 +590,7 @@ def export_settings(
             continue
         key = (cell.system, cell.noise, cell.policy)
         earlier = cells.get(key)
-        objective = float(cell.provenance["objective_cvar"])
-        if earlier is None or objective < float(earlier.provenance["objective_cvar"]):
+        if earlier is None or _rank(cell) < _rank(earlier):
             cells[key] = cell
     if not cells:
         message = f"{storage} holds no study of {noise_model} noise with a feasible trial"

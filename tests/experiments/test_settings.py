@@ -148,3 +148,23 @@ def test_unknown_settings_and_cells_are_named(tmp_path: Path) -> None:
     with pytest.raises(KeyError, match="no cell for cartpole with open_loop"):
         only.cell("cartpole", 1.0)
     assert only.setup("pendulum", 3.0).noise == 3.0
+
+
+def test_the_tuned_settings_cover_every_cell_with_their_provenance() -> None:
+    tuned = load_settings("tuned")
+    assert tuned.noise_model == "unclipped"
+    assert load_settings() is tuned  # the default
+    for system, noise in [*SETTINGS, ("pendulum", 0.0), ("cartpole", 0.0)]:
+        for policy in POLICIES if noise > 0 else ("open_loop",):
+            cell = tuned.cell(system, noise, policy)
+            assert (cell.system, cell.noise, cell.policy) == (system, noise, policy)
+            provenance = cell.provenance
+            assert provenance["study"].startswith(f"{system}-{noise}-{policy}-unclipped")
+            assert provenance["trials"] >= provenance["complete"] >= 1
+            assert provenance["tuning_seeds"].startswith("5000-")
+            assert provenance["warm_step_ms"] <= provenance["budget_ms"]
+            assert provenance["budget_ms"] == (50.0 if system == "pendulum" else 20.0)
+            setup = tuned.setup(system, noise, policy)
+            assert setup.noise_model == "unclipped"
+            assert setup.horizon == cell.horizon
+            assert setup.controller.n_samples == cell.n_samples

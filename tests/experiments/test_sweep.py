@@ -142,20 +142,26 @@ def test_reproduce_table1_and_report_end_to_end(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     out = tmp_path / "out"
-    assert main(["reproduce", "table1", "--episodes", "1", "--out", str(out)]) == 0
+    assert (
+        main(["reproduce", "table1", "--episodes", "1", "--settings", "hand", "--out", str(out)])
+        == 0
+    )
     printed = capsys.readouterr().out
     assert "RS3 feedback" in printed
     assert "21 episodes run, 0 already stored, 0 failed" in printed
     folder = out / "table1" / "hand-clipped"
     assert len(list((folder / "done").glob("*.json"))) == 21
     # Running it again finds everything stored.
-    assert main(["reproduce", "table1", "--episodes", "1", "--out", str(out)]) == 0
+    assert (
+        main(["reproduce", "table1", "--episodes", "1", "--settings", "hand", "--out", str(out)])
+        == 0
+    )
     assert "0 episodes run, 21 already stored" in capsys.readouterr().out
     (folder / "report.md").unlink()
     assert main(["report", str(folder)]) == 0
     assert "| cartpole | 2.0 | MPPI | 1 |" in (folder / "report.md").read_text()
     # The other noise model is another sweep, in its own folder.
-    command = ["reproduce", "table1", "--episodes", "1", "--out", str(out)]
+    command = ["reproduce", "table1", "--episodes", "1", "--settings", "hand", "--out", str(out)]
     assert main([*command, "--noise-model", "unclipped"]) == 0
     assert "21 episodes run, 0 already stored" in capsys.readouterr().out
     records = sorted((out / "table1" / "hand-unclipped" / "done").glob("*.json"))

@@ -124,6 +124,15 @@ def test_the_best_trial_exports_to_settings_that_load_and_rebuild_it(tmp_path: P
     assert setup.controller.n_scenarios == best.params["n_scenarios"]
 
 
+def test_export_prefers_the_study_with_more_tuning_episodes(tmp_path: Path) -> None:
+    storage = f"sqlite:///{tmp_path / 'study.db'}"
+    tune(_study(episodes=1), 2, storage, name="short", sampler_seed=0)
+    tune(_study(episodes=3), 2, storage, name="long", sampler_seed=0)
+    (cell,) = export_settings(storage).cells
+    assert cell.provenance["study"] == "long"
+    assert cell.provenance["tuning_seeds"] == "5000-5002"
+
+
 def test_the_search_space_reaches_every_setting_and_validates() -> None:
     study = _study(policy="linear_feedback")
     seen = set()
