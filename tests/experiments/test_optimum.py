@@ -11,7 +11,13 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from rs3kit.experiments import cartpole_setup, make_controller, pendulum_setup, run_episode
+from rs3kit.experiments import (
+    cartpole_setup,
+    load_settings,
+    make_controller,
+    pendulum_setup,
+    run_episode,
+)
 from rs3kit.mpc import RS3Config
 from rs3kit.sim import Trajectory
 from rs3kit.systems import CartPole, Pendulum
@@ -107,3 +113,17 @@ def test_the_cartpole_noise_free_optimum_and_the_controller_gap() -> None:
     # The Table 1 setting (horizon 40, N = 256, M = 8, K = 4) lands 2.5 %
     # above it without noise (296.9, measured); within 5 %.
     assert episode.total_cost <= 1.05 * optimum
+
+
+@pytest.mark.parametrize(("system", "optimum"), [("pendulum", 168.085), ("cartpole", 289.733)])
+def test_the_tuned_noise_free_controllers_are_within_half_a_percent(
+    system: str, optimum: float
+) -> None:
+    # The IPOPT optima above (checked by the two tests before this one); the
+    # issue's target is 0.5 %: 168.93 and 291.18. Measured on seeds 1000-1019:
+    # 168.09 on every pendulum seed, 289.81-289.96 for the cart-pole.
+    setup = (pendulum_setup if system == "pendulum" else cartpole_setup)(noise=0.0)
+    assert load_settings().cell(system, 0.0).noise == 0.0  # its own tuned cell
+    for seed in (1000, 1001):
+        episode = run_episode(setup, make_controller(setup), seed)
+        assert optimum - 1e-3 <= episode.total_cost <= 1.005 * optimum
