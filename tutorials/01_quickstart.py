@@ -9,7 +9,8 @@ the same budget and the same seeds. The histogram compares the episode
 costs.
 
 On this task the two land close (over the 50 episodes of ``rs3kit reproduce
-table1``: CVaR 191.3 against 191.4): the noise is symmetric and both plans
+table1``: CVaR 196.1 against 190.7, a difference whose 90 % paired-bootstrap
+interval, [-5.7, +15.2], holds zero): the noise is symmetric and both plans
 must swing up the same way. The risk measure matters where a plan can trade
 mean for tail, as in the cliff problem of ``tests/test_risk_sensitivity.py``;
 what lowers the tail here is feedback (tutorial 05).
@@ -17,8 +18,9 @@ what lowers the tail here is feedback (tutorial 05).
 
 # %%
 # The settings of the paper's Table 1 are declared in
-# :mod:`rs3kit.experiments`: the model, the cost, the horizon, ``N``, ``M``,
-# ``K`` and the sampling distribution. ``run_setup`` runs seeded episodes.
+# :mod:`rs3kit.experiments`: the model and the cost, and from the tuned
+# settings file the horizon, ``N``, ``M``, ``K`` and the sampling
+# distribution. ``run_setup`` runs seeded episodes.
 import os
 
 import matplotlib.pyplot as plt
