@@ -7,33 +7,13 @@ import pytest
 from rs3kit import CVaR, Exponential, RS3Config, RS3Controller, TruncatedGaussian
 from rs3kit.compile import compile_rollout, compile_step
 from rs3kit.costs import QuadraticCost
-from rs3kit.dynamics import Dynamics
 from rs3kit.policies import OpenLoopPolicy
 from rs3kit.scenarios import BeliefScenarios, ControlNoise
 from rs3kit.sim import simulate
 from rs3kit.systems import CartPole, Pendulum
+from tests.test_composable_core import NumpyPendulum
 
 COST = QuadraticCost([3.0, 0.01], [0.01], [0.0, 0.0], angles=(0,))
-
-
-class NumericPendulum(Dynamics):
-    """``Pendulum()`` (semi-implicit Euler) in numpy: the stepped rollout's numeric path."""
-
-    def __init__(self) -> None:
-        super().__init__(
-            state_names=("theta", "theta_dot"),
-            control_names=("torque",),
-            parameters={"g": 10.0, "m": 1.0, "l": 1.0},
-            dt=0.05,
-            control_lower=[-10.0],
-            control_upper=[10.0],
-        )
-
-    def _step(self, x, u, p):
-        g, m, length = p[:, 0], p[:, 1], p[:, 2]
-        acceleration = 3 * g / (2 * length) * np.sin(x[:, 0]) + 3.0 / (m * length**2) * u[:, 0]
-        speed = x[:, 1] + self.dt * acceleration
-        return np.column_stack([x[:, 0] + self.dt * speed, speed])
 
 
 def _inputs(rng, n=4, m=5, horizon=9):
@@ -72,7 +52,7 @@ def _reference(model, x0, params, controls, noise, noise_model):
 @pytest.mark.parametrize("path", ["c", "numpy", "stepped", "numeric"])
 def test_every_rollout_applies_its_noise_model(path: str, noise_model: str) -> None:
     x0, params, controls, noise = _inputs(np.random.default_rng(3))
-    model = NumericPendulum() if path == "numeric" else Pendulum()
+    model = NumpyPendulum() if path == "numeric" else Pendulum()
     rollout = compile_rollout(
         model,
         COST,
