@@ -266,8 +266,8 @@ def _parser() -> argparse.ArgumentParser:
         "--start-from",
         default=None,
         metavar="STUDY",
-        help="a new study's first trial: the best of this study in the same storage "
-        "(default: the hand settings)",
+        help="a new study's second trial: the best of this study in the same storage "
+        "(the first is always the hand settings)",
     )
     what = tune.add_mutually_exclusive_group()
     what.add_argument(
