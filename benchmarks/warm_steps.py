@@ -23,13 +23,13 @@ def main() -> None:
     """Print one line per cell: warm step, budget, their ratio."""
     settings = load_settings(sys.argv[1] if len(sys.argv) > 1 else "tuned")
     print(f"settings {settings.name} ({settings.noise_model} noise), one thread, best of 3")
-    print(f"{'cell':<26}{'warm step ms':>14}{'budget ms':>11}{'of budget':>11}")
+    print(f"{'cell':<30}{'warm step ms':>14}{'budget ms':>11}{'of budget':>11}")
     for cell in settings.cells:
         setup = cell.setup(noise_model=settings.noise_model)
         milliseconds = min(measure_warm_step(setup, solves=12) for _ in range(3))
         budget = budget_ms(cell.system)
         name = f"{cell.system} {cell.noise:g} {cell.policy}"
-        print(f"{name:<26}{milliseconds:14.2f}{budget:11.0f}{milliseconds / budget:10.0%}")
+        print(f"{name:<30}{milliseconds:14.2f}{budget:11.0f}{milliseconds / budget:11.0%}")
 
 
 if __name__ == "__main__":
