@@ -11,7 +11,14 @@ from numpy.typing import ArrayLike
 from rs3kit._validation import as_array
 from rs3kit.sim import Trajectory
 
-__all__ = ["plot_belief", "plot_cost_histogram", "plot_risk_measures", "plot_trajectories"]
+__all__ = [
+    "plot_belief",
+    "plot_cost_histogram",
+    "plot_risk_measures",
+    "plot_success",
+    "plot_trajectories",
+    "wrap_angle",
+]
 
 
 def _pyplot():  # noqa: ANN202 (matplotlib's module)
@@ -31,6 +38,8 @@ def plot_trajectories(
     state_names: Sequence[str],
     control_names: Sequence[str],
     dt: float,
+    angles: Sequence[int] = (),
+    title: str | None = None,
 ) -> Path:
     """Plot the states and controls of many realisations, one panel per signal.
 
@@ -44,6 +53,11 @@ def plot_trajectories(
         Panel titles.
     dt : float
         The time step, for the time axis.
+    angles : sequence of int, default ()
+        Angular states, drawn wrapped to ``(-pi, pi]`` (an upright pendulum
+        at ``2 pi`` is drawn at 0; the line breaks where the angle wraps).
+    title : str, optional
+        The figure's title.
 
     Returns
     -------
@@ -52,22 +66,140 @@ def plot_trajectories(
     """
     plt = _pyplot()
     names = [*state_names, *control_names]
-    figure, axes = plt.subplots(len(names), 1, figsize=(7, 1.8 * len(names)), sharex=True)
+    figure, axes = plt.subplots(len(names), 1, figsize=(7, 1.8 * len(names) + 0.4), sharex=True)
     axes = np.atleast_1d(axes)
     for trajectory in trajectories:
         time = dt * np.arange(trajectory.states.shape[0])
         for i in range(len(state_names)):
-            axes[i].plot(time, trajectory.states[:, i], color="C0", alpha=0.3, lw=0.8)
+            shown_time, values = time, trajectory.states[:, i]
+            if i in angles:
+                shown_time, values = _wrapped(time, values)
+            axes[i].plot(shown_time, values, color="C0", alpha=0.3, lw=0.8)
         for j in range(len(control_names)):
             # Control k holds over [t_k, t_k+1): repeat the last one at the end
             # so that its interval is drawn too.
             held = np.append(trajectory.controls[:, j], trajectory.controls[-1:, j])
-            axes[len(state_names) + j].step(
-                time, held, where="post", color="C1", alpha=0.3, lw=0.8
-            )
-    for axis, name in zip(axes, names, strict=True):
-        axis.set_ylabel(name)
+            axes[len(state_names) + j].step(time, held, where="post", color="C1", alpha=0.3, lw=0.8)
+    for i, (axis, name) in enumerate(zip(axes, names, strict=True)):
+        axis.set_ylabel(f"{name} (wrapped)" if i in angles else name)
+        if i in angles:
+            axis.set_ylim(-np.pi * 1.05, np.pi * 1.05)
+            axis.set_yticks([-np.pi, 0.0, np.pi], ["-pi", "0", "pi"])
     axes[-1].set_xlabel("time [s]")
+    if title:
+        figure.suptitle(title)
+    figure.tight_layout()
+    target = Path(path)
+    figure.savefig(target, dpi=110)
+    plt.close(figure)
+    return target
+
+
+def wrap_angle(angle: ArrayLike) -> np.ndarray:
+    """Wrap angles to ``(-pi, pi]``.
+
+    Parameters
+    ----------
+    angle : array_like of shape (...)
+        Angles in radians.
+
+    Returns
+    -------
+    ndarray of shape (...)
+        The same angles in ``(-pi, pi]``, the input's shape.
+
+    Examples
+    --------
+    >>> wrap_angle([2 * np.pi, -np.pi, 3 * np.pi / 2]).round(4).tolist()
+    [0.0, 3.1416, -1.5708]
+    """
+    values = np.asarray(angle, dtype=float)
+    return np.pi - np.mod(np.pi - values, 2 * np.pi)
+
+
+def _wrapped(time: np.ndarray, angle: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Wrapped angles with a gap (NaN) where they jump by more than pi."""
+    values = wrap_angle(angle)
+    jumps = np.flatnonzero(np.abs(np.diff(values)) > np.pi) + 1
+    return np.insert(time.astype(float), jumps, np.nan), np.insert(values, jumps, np.nan)
+
+
+def plot_success(
+    trajectories: Sequence[Trajectory],
+    path: str | Path,
+    *,
+    angle: int,
+    dt: float,
+    tolerance: float = 0.5,
+    hold: int = 10,
+    title: str | None = None,
+) -> Path:
+    """Show at a glance which episodes swung up and stayed up.
+
+    One row per episode, time along the row, the colour the distance from
+    upright ``|wrap(theta)|`` (dark near the goal, light hanging down); the
+    rows are labelled with the episode number and a tick (upright over its
+    last ``hold`` steps, within ``tolerance``) or a cross.
+
+    Parameters
+    ----------
+    trajectories : sequence of Trajectory
+        The episodes.
+    path : str or pathlib.Path
+        The PNG to write.
+    angle : int
+        Index of the angle state (0 = upright).
+    dt : float
+        The time step.
+    tolerance : float, default 0.5
+        Upright means ``|wrap(theta)| < tolerance`` (radians; see
+        :func:`~rs3kit.sim.ends_upright`).
+    hold : int, default 10
+        Steps at the end of an episode that must all be upright.
+    title : str, optional
+        The figure's title (the count of upright episodes is added).
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+    """
+    from rs3kit.sim import ends_upright
+
+    plt = _pyplot()
+    rows = [np.abs(wrap_angle(t.states[:, angle])) for t in trajectories]
+    length = max(row.shape[0] for row in rows)
+    image = np.full((len(rows), length), np.nan)
+    for index, row in enumerate(rows):
+        image[index, : row.shape[0]] = row
+    upright = [ends_upright(t, angle, tolerance=tolerance, hold=hold) for t in trajectories]
+    figure, axis = plt.subplots(figsize=(7, 1.2 + 0.22 * len(rows)))
+    shown = axis.imshow(
+        image,
+        aspect="auto",
+        cmap="viridis",
+        vmin=0.0,
+        vmax=np.pi,
+        extent=(0.0, dt * length, len(rows) - 0.5, -0.5),
+        interpolation="nearest",
+    )
+    axis.set_yticks(
+        range(len(rows)), [f"{i} {'ok' if ok else 'FAIL'}" for i, ok in enumerate(upright)]
+    )
+    for tick, ok in zip(axis.get_yticklabels(), upright, strict=True):
+        tick.set_color("k" if ok else "C3")
+    if len(rows) > 40:
+        axis.set_yticks([])
+    axis.set_xlabel("time [s]")
+    axis.set_ylabel("episode")
+    bar = figure.colorbar(shown, ax=axis, ticks=[0, np.pi / 2, np.pi])
+    bar.ax.set_yticklabels(["upright", "pi/2", "down"])
+    bar.set_label("|theta| (wrapped)")
+    count = (
+        f"{sum(upright)} of {len(upright)} episodes upright at the end "
+        f"(|theta| < {tolerance:g} rad over the last {hold} steps)"
+    )
+    axis.set_title(f"{title}\n{count}" if title else count, fontsize="medium")
     figure.tight_layout()
     target = Path(path)
     figure.savefig(target, dpi=110)
@@ -147,7 +279,9 @@ def plot_belief(
     return target
 
 
-def plot_cost_histogram(costs: ArrayLike, path: str | Path, *, gamma: float = 0.9) -> Path:
+def plot_cost_histogram(
+    costs: ArrayLike, path: str | Path, *, gamma: float = 0.9, title: str | None = None
+) -> Path:
     """Plot a histogram of episode costs with a kernel density estimate, mean, VaR and CVaR.
 
     Parameters
@@ -158,6 +292,8 @@ def plot_cost_histogram(costs: ArrayLike, path: str | Path, *, gamma: float = 0.
         The PNG to write.
     gamma : float, default 0.9
         The risk level of the marked VaR and CVaR.
+    title : str, optional
+        The figure's title.
 
     Returns
     -------
@@ -192,7 +328,9 @@ def plot_cost_histogram(costs: ArrayLike, path: str | Path, *, gamma: float = 0.
             axis.plot([], [], color=colour, ls="--", label=f"{label} = {value}")
     axis.set_xlabel("episode cost")
     axis.set_ylabel("density")
-    axis.legend()
+    if title:
+        axis.set_title(title, fontsize="medium")
+    axis.legend(loc="best", fontsize="small", framealpha=0.8)
     figure.tight_layout()
     target = Path(path)
     figure.savefig(target, dpi=110)

@@ -3,6 +3,7 @@
 import json
 import subprocess
 import sys
+import tomllib
 
 import pytest
 
@@ -74,16 +75,23 @@ def test_run_end_to_end_on_a_tiny_budget(tmp_path, capsys: pytest.CaptureFixture
         "var",
         "cvar",
         "wall_time_s",
+        "upright",
         "config",
     ):
         assert key in summary
     assert summary["system"] == "pendulum"
     assert summary["episodes"] == 2
     assert len(summary["costs"]) == 2
-    assert (out / "trajectories.png").stat().st_size > 1000
-    assert (out / "costs.png").stat().st_size > 1000
+    assert summary["config"] == "config.toml"
+    for figure in ("trajectories.png", "costs.png", "success.png"):
+        assert (out / figure).stat().st_size > 1000
     assert (out / "episode_001.npz").exists()
-    assert "CVaR 0.9" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "CVaR 0.9" in printed
+    assert printed.splitlines()[-1] == (
+        f"wrote {out}: summary.json, config.toml, 2 episodes (episode_000.npz, "
+        "episode_001.npz), figures trajectories.png, costs.png, success.png"
+    )
 
 
 @pytest.mark.parametrize(
@@ -178,13 +186,15 @@ def test_run_takes_the_policy_settings_and_noise_model(tmp_path, capsys) -> None
     argv += ["--policy", "linear_feedback", "--settings", "hand", "--noise-model", "unclipped"]
     assert main(argv) == 0
     printed = capsys.readouterr().out
-    assert "noise s = 1.0 (unclipped)" in printed
+    assert "noise s = 1 (unclipped), 1 episode of 3 steps" in printed
     assert "linear-feedback policy, settings hand" in printed
     summary = json.loads((out / "summary.json").read_text())
     assert summary["settings"] == "hand"
-    assert summary["config"]["policy"] == "linear_feedback"
-    assert summary["config"]["noise_model"] == "unclipped"
-    assert summary["config"]["gain_variance"] == 0.1  # the hand feedback cell
+    assert summary["policy"] == "linear_feedback"
+    config = tomllib.loads((out / "config.toml").read_text())
+    assert config["controller"]["policy"] == "linear_feedback"
+    assert config["task"]["noise_model"] == "unclipped"
+    assert config["controller"]["gain_variance"] == 0.1  # the hand feedback cell
 
 
 def test_report_on_a_file_or_an_empty_folder_is_one_line(tmp_path, capsys) -> None:

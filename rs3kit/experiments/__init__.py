@@ -3,7 +3,8 @@
 :mod:`~rs3kit.experiments.comparison` and :mod:`~rs3kit.experiments.table1`
 hold the comparison of Table 1, :mod:`~rs3kit.experiments.settings` its
 controllers as files and :mod:`~rs3kit.experiments.tuning` the Optuna
-studies that find them; :mod:`~rs3kit.experiments.belief` the
+studies that find them; :mod:`~rs3kit.experiments.config` the
+configuration of one ``rs3kit run`` as a file; :mod:`~rs3kit.experiments.belief` the
 belief-space experiments (RS3 on a particle filter's belief);
 :mod:`~rs3kit.experiments.sweep` and :mod:`~rs3kit.experiments.report` the
 Monte-Carlo sweeps on any executor (a process pool, Dask) with a resumable
@@ -32,6 +33,13 @@ from rs3kit.experiments.comparison import (
     run_episode,
     run_setup,
     task_setup,
+)
+from rs3kit.experiments.config import (
+    RunConfig,
+    load_run_config,
+    read_run_config,
+    run_config_toml,
+    with_overrides,
 )
 from rs3kit.experiments.policies import (
     FeedbackComparison,
@@ -104,6 +112,7 @@ __all__ = [
     "NeuralTrainingResult",
     "ReportRow",
     "ResultStore",
+    "RunConfig",
     "Settings",
     "SweepSummary",
     "Table1Row",
@@ -119,6 +128,7 @@ __all__ = [
     "dask_executor",
     "export_settings",
     "format_table1",
+    "load_run_config",
     "load_settings",
     "make_belief_loop",
     "make_controller",
@@ -126,9 +136,11 @@ __all__ = [
     "measure_warm_step",
     "pendulum_network",
     "pendulum_setup",
+    "read_run_config",
     "reproduce_table1",
     "run_belief",
     "run_belief_episode",
+    "run_config_toml",
     "run_episode",
     "run_setup",
     "run_sweep",
@@ -142,6 +154,7 @@ __all__ = [
     "train_neural_pendulum",
     "tune",
     "tuning_report",
+    "with_overrides",
     "write_report",
     "write_runs",
 ]

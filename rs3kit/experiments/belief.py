@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from rs3kit._progress import track
 from rs3kit.costs import QuadraticCost
 from rs3kit.dynamics.symbolic import SymbolicDynamics
 from rs3kit.estimation import (
@@ -568,7 +569,8 @@ def run_belief(
     seed : int, default 2000
         The first seed.
     progress : bool, default False
-        Show a progress bar.
+        Show the progress on stderr (a bar on a terminal, else a line every few
+        seconds).
 
     Returns
     -------
@@ -579,11 +581,8 @@ def run_belief(
     """
     loop = make_belief_loop(setup, estimate=estimate)
     seeds = np.arange(seed, seed + episodes, dtype=np.int64)
-    iterator = seeds
-    if progress:
-        from tqdm import tqdm
-
-        iterator = tqdm(seeds, desc=f"{setup.name} ({'est' if estimate else 'no est'})", unit="ep")
+    label = f"{setup.name} ({'with' if estimate else 'without'} estimation) episodes"
+    iterator = track(seeds, episodes, label, enabled=progress)
     start = time.perf_counter()
     trajectories = [
         run_belief_episode(setup, estimate=estimate, seed=int(s), loop=loop) for s in iterator

@@ -479,7 +479,8 @@ def run_setup(
     seed : int, default 1000
         The first seed (tuning used other seeds).
     progress : bool, default False
-        Show a progress bar.
+        Show the progress on stderr (a bar on a terminal, else a line every few
+        seconds).
 
     Returns
     -------

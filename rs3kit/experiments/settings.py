@@ -24,13 +24,13 @@ Examples
 from __future__ import annotations
 
 import math
-import re
 import tomllib
 from dataclasses import dataclass, field, fields
 from functools import cache
 from importlib.resources import files
 from pathlib import Path
 
+from rs3kit._toml import toml_text
 from rs3kit._validation import check_noise_model, check_positive_int, check_real
 from rs3kit.experiments.comparison import ComparisonSetup, task_setup
 from rs3kit.mpc import RS3Config
@@ -365,23 +365,6 @@ def load_settings(source: str | Path = DEFAULT_SETTINGS) -> Settings:
     return _parse(data, str(path))
 
 
-def _value(value: object) -> str:
-    """One TOML value."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, int):
-        return str(value)
-    if isinstance(value, float):
-        return repr(value)
-    text = str(value).replace("\\", "\\\\").replace('"', '\\"')
-    return f'"{text}"'
-
-
-def _key(key: str) -> str:
-    """A TOML key: bare where it may be, else quoted."""
-    return key if re.fullmatch(r"[A-Za-z0-9_-]+", key) else _value(key)
-
-
 def settings_toml(settings: Settings) -> str:
     """The TOML text of a settings file (what :func:`load_settings` reads back).
 
@@ -395,17 +378,18 @@ def settings_toml(settings: Settings) -> str:
     str
         The file's text.
     """
-    lines = [
-        f"name = {_value(settings.name)}",
-        f"description = {_value(settings.description)}",
-        f"noise_model = {_value(settings.noise_model)}",
-    ]
+    cells = []
     for cell in settings.cells:
-        lines += ["", "[[cell]]"]
-        for name in _CELL_FIELDS:
-            if name != "provenance":
-                lines.append(f"{name} = {_value(getattr(cell, name))}")
+        table: dict[str, object] = {
+            name: getattr(cell, name) for name in _CELL_FIELDS if name != "provenance"
+        }
         if cell.provenance:
-            lines.append("[cell.provenance]")
-            lines += [f"{_key(key)} = {_value(value)}" for key, value in cell.provenance.items()]
-    return "\n".join(lines) + "\n"
+            table["provenance"] = dict(cell.provenance)
+        cells.append(table)
+    document = {
+        "name": settings.name,
+        "description": settings.description,
+        "noise_model": settings.noise_model,
+        "cell": cells,
+    }
+    return toml_text(document)

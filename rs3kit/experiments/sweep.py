@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from rs3kit._progress import Progress
 from rs3kit._validation import (
     check_no_nan,
     check_noise_model,
@@ -549,8 +550,8 @@ def run_sweep(
         Extra attempts for a task that raises, or whose worker process dies
         (the default pool is then restarted; Dask restarts its own workers).
     progress : bool, default False
-        Show a progress bar with completed and failed counts and the time
-        left.
+        Show the progress on stderr with the failed count and the time left
+        (a bar on a terminal, else a line every few seconds).
     function : callable, default run_task
         The task runner (tests substitute a failing one).
 
@@ -564,11 +565,7 @@ def run_sweep(
     pending = [task for task in tasks if task.key not in done]
     own = executor is None
     pool = _process_pool(None) if own else executor
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(pending), desc="episodes", unit="ep")
+    bar = Progress(len(pending), "episodes", enabled=progress)
     completed = failed = 0
     try:
         attempts: dict[str, int] = {}
@@ -615,12 +612,9 @@ def run_sweep(
                     failed += 1
                 else:
                     completed += 1
-            if bar is not None:
-                bar.update(1)
-                bar.set_postfix(completed=completed, failed=failed)
+            bar.update(1, failed=failed)
     finally:
-        if bar is not None:
-            bar.close()
+        bar.close()
         if own:
             pool.shutdown(wait=True, cancel_futures=True)
     return SweepSummary(

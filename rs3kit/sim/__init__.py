@@ -4,9 +4,18 @@ from rs3kit.sim.closed_loop import (
     Controller,
     Evaluation,
     Trajectory,
+    ends_upright,
     episode_streams,
     evaluate,
     simulate,
 )
 
-__all__ = ["Controller", "Evaluation", "Trajectory", "episode_streams", "evaluate", "simulate"]
+__all__ = [
+    "Controller",
+    "Evaluation",
+    "Trajectory",
+    "ends_upright",
+    "episode_streams",
+    "evaluate",
+    "simulate",
+]

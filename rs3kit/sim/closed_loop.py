@@ -11,6 +11,7 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from rs3kit._progress import track
 from rs3kit._validation import (
     as_array,
     check_cost_dimensions,
@@ -27,7 +28,15 @@ from rs3kit.estimation.measurement import MeasurementModel
 from rs3kit.exceptions import ShapeError
 from rs3kit.risk import CVaR, VaR
 
-__all__ = ["Controller", "Evaluation", "Trajectory", "episode_streams", "evaluate", "simulate"]
+__all__ = [
+    "Controller",
+    "Evaluation",
+    "Trajectory",
+    "ends_upright",
+    "episode_streams",
+    "evaluate",
+    "simulate",
+]
 
 
 def episode_streams(seed: int) -> tuple[np.random.Generator, np.random.SeedSequence]:
@@ -328,6 +337,43 @@ def simulate(
     )
 
 
+def ends_upright(
+    trajectory: Trajectory, angle: int, *, tolerance: float = 0.5, hold: int = 10
+) -> bool:
+    """Whether a swing-up episode ends balancing: ``|wrap(theta)| < tolerance`` at its end.
+
+    Parameters
+    ----------
+    trajectory : Trajectory
+        The episode.
+    angle : int
+        Index of the angle state (0 = upright, wrapped to ``(-pi, pi]``).
+    tolerance : float, default 0.5
+        Radians (about 29 degrees: under control noise a balancing pole
+        wanders by tenths of a radian).
+    hold : int, default 10
+        The last ``hold + 1`` states (the final one included) must all be
+        within ``tolerance``; ``0`` looks at the final state only.
+
+    Returns
+    -------
+    bool
+        True if the episode ends upright and stays there.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> states = np.array([[np.pi, 0.0], [0.05, 0.0], [2 * np.pi, 0.0]])
+    >>> t = Trajectory(states, np.zeros((2, 1)), np.zeros(2), 0.0, 0.0, np.zeros(2))
+    >>> ends_upright(t, 0, hold=1), ends_upright(t, 0, hold=2)
+    (True, False)
+    """
+    check_positive_int(hold, "hold", minimum=0)
+    theta = trajectory.states[-(hold + 1) :, angle]
+    wrapped = np.pi - np.mod(np.pi - theta, 2 * np.pi)
+    return bool(np.all(np.abs(wrapped) < tolerance))
+
+
 def _total_cost(trajectory: object) -> float:
     """The episode cost of what ``run_episode`` returned (a Trajectory)."""
     if not isinstance(trajectory, Trajectory):
@@ -443,7 +489,8 @@ def evaluate(
     gamma : float, default 0.9
         The risk level of the VaR and CVaR.
     progress : bool, default False
-        Show a progress bar (tqdm).
+        Show the progress on stderr: a tqdm bar on a terminal, else a line
+        every few seconds.
 
     Returns
     -------
@@ -452,11 +499,7 @@ def evaluate(
     """
     episodes = check_positive_int(episodes, "episodes")
     seeds = np.arange(seed, seed + episodes, dtype=np.int64)
-    iterator = seeds
-    if progress:
-        from tqdm import tqdm
-
-        iterator = tqdm(seeds, desc="episodes", unit="ep")
+    iterator = track(seeds, episodes, "episodes", enabled=progress)
     costs = np.array([_total_cost(run_episode(int(s))) for s in iterator])
     row = costs[None, :]
     return Evaluation(

@@ -128,14 +128,14 @@ def test_reproduce_belief_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixtu
     assert code == 0
     printed = capsys.readouterr().out
     assert "pendulum-initial" in printed
-    results = json.loads((out / "pendulum-initial" / "results.json").read_text())
+    results = json.loads((out / "belief" / "pendulum-initial" / "results.json").read_text())
     assert [run["estimate"] for run in results] == [True, False]
     for run in results:
         assert len(run["costs"]) == 1
         assert np.isfinite(run["costs"][0])
     for name in ("belief_with.png", "belief_without.png", "trajectories_with.png", "with_000.npz"):
-        assert (out / "pendulum-initial" / name).stat().st_size > 0
-    loaded = Trajectory.load(out / "pendulum-initial" / "with_000.npz")
+        assert (out / "belief" / "pendulum-initial" / name).stat().st_size > 0
+    loaded = Trajectory.load(out / "belief" / "pendulum-initial" / "with_000.npz")
     assert loaded.belief_std is not None
 
 

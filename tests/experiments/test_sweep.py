@@ -135,7 +135,8 @@ def test_report_command_on_an_empty_folder_is_a_one_line_error(
 ) -> None:
     assert main(["report", str(tmp_path)]) == 1
     error = capsys.readouterr().err
-    assert error == f"rs3kit: error: {tmp_path} holds no stored results (done/*.json)\n"
+    assert error.startswith(f"rs3kit: error: {tmp_path} holds no stored results (done/*.json)")
+    assert error.count("\n") == 1
 
 
 def test_reproduce_table1_and_report_end_to_end(

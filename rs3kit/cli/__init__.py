@@ -1,0 +1,124 @@
+"""The ``rs3kit`` command.
+
+Every error ends the command with one line on stderr, ``rs3kit: error: ...``,
+and a non-zero status: 2 for a usage error (bad arguments, an output folder
+that holds another run), 1 for a failure while running. ``--debug`` shows the
+traceback instead.
+
+The commands live in their own modules: :mod:`rs3kit.cli.run`,
+:mod:`rs3kit.cli.reproduce` (with ``report``) and :mod:`rs3kit.cli.tune`;
+:mod:`rs3kit.cli._common` holds the argument types and the output folders.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from rs3kit import __version__
+from rs3kit.cli import reproduce, run, tune
+from rs3kit.cli._common import Parser, UsageError, level, seed
+from rs3kit.experiments.settings import DEFAULT_SETTINGS
+
+__all__ = ["main"]
+
+
+def _parser() -> argparse.ArgumentParser:
+    """Build the argument parser.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The parser of the ``rs3kit`` command.
+    """
+    parser = Parser(prog="rs3kit", description="Risk-sensitive stochastic search (RS3) MPC.")
+    parser.add_argument("--version", action="version", version=f"rs3kit {__version__}")
+    parser.add_argument(
+        "--debug", action="store_true", help="show the traceback of an error (for bug reports)"
+    )
+    commands = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
+    run.add_parser(commands)
+    reproduce.add_parsers(commands)
+    tune.add_parser(commands)
+    demo = commands.add_parser(
+        "demo",
+        help="minimise the CVaR and the mean of (u - xi)^2, xi ~ Exponential(1)",
+        description="RS3 on a static problem whose CVaR- and mean-optimal answers differ.",
+    )
+    demo.add_argument("--seed", type=seed, default=0, help="random seed (default 0)")
+    demo.add_argument("--gamma", type=level, default=0.9, help="CVaR level in [0, 1) (default 0.9)")
+    return parser
+
+
+def _demo(args: argparse.Namespace) -> int:
+    """The ``demo`` command."""
+    from rs3kit.demo import run_demo
+
+    results = run_demo(seed=args.seed, gamma=args.gamma)
+    print("RS3 on J(u, xi) = (u - xi)^2, xi ~ Exponential(1), 4000 shared scenarios")
+    print(f"{'risk measure':<18}{'RS3 answer':>12}{'grid optimum':>14}{'risk':>10}")
+    for result in results:
+        print(
+            f"{result.risk!r:<18}{result.answer:>12.4f}"
+            f"{result.reference:>14.4f}{result.risk_of_answer:>10.4f}"
+        )
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the ``rs3kit`` command.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        The arguments (default: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        The exit status.
+    """
+    parser = _parser()
+    args = parser.parse_args(argv)
+    try:
+        return _dispatch(parser, args)
+    except UsageError as error:
+        if args.debug:
+            raise
+        sys.stderr.write(f"rs3kit: error: {error}\n")
+        return 2
+    except KeyboardInterrupt:
+        if args.debug:
+            raise
+        sys.stderr.write("rs3kit: interrupted\n")
+        return 130
+    except Exception as error:
+        if args.debug:
+            raise
+        lines = str(error).strip().splitlines()
+        reason = lines[0] if lines else type(error).__name__
+        if not isinstance(error, (OSError, ValueError, ImportError)):  # likely a bug
+            reason += f" ({type(error).__name__}; rerun with --debug for the traceback)"
+        sys.stderr.write(f"rs3kit: error: {reason}\n")
+        return 1
+
+
+def _dispatch(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+    """Run the chosen command; return its exit status."""
+    if args.command == "run":
+        return run.run(args)
+    if args.command == "reproduce":
+        reproduce.check(parser, args)
+        if args.experiment != "belief":
+            args.settings = args.settings or DEFAULT_SETTINGS
+        return reproduce.reproduce(args)
+    if args.command == "report":
+        return reproduce.report(args)
+    if args.command == "tune":
+        return tune.tune(parser, args)
+    return _demo(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,366 @@
+"""``rs3kit reproduce`` (Table 1, the risk comparison, belief) and ``rs3kit report``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import shutil
+import time
+from pathlib import Path
+
+from rs3kit.cli._common import (
+    OUTPUT_ROOT,
+    UsageError,
+    address,
+    claim,
+    listing,
+    positive_int,
+    prepare,
+    seed,
+    setting_arguments,
+)
+from rs3kit.experiments.belief import BELIEF_SETUPS
+
+BELIEF_NAMES = tuple(BELIEF_SETUPS)
+
+# The folders a sweep's store keeps (rs3kit.experiments.sweep.ResultStore).
+_STORE_PARTS = ("done", "failed", "quarantine", "config.json")
+
+
+def add_parsers(commands: argparse._SubParsersAction) -> None:
+    """Add the ``reproduce`` and ``report`` commands.
+
+    Parameters
+    ----------
+    commands : argparse._SubParsersAction
+        The subcommands of ``rs3kit``.
+    """
+    reproduce = commands.add_parser(
+        "reproduce",
+        help="reproduce a result of the paper",
+        description=(
+            "table1: RS3 (CVaR 0.9) and the risk-neutral MPPI baseline (same budget, "
+            "same seeds) on every setting of the paper's Table 1, next to the paper's "
+            "RS3 and SDPG rows. risk: RS3 against MPPI at the highest noise of each system "
+            "(pendulum s = 3, cart-pole s = 2), 200 episodes, with paired-bootstrap intervals "
+            "of the CVaR difference. belief NAME: RS3 on a particle filter's belief, with and "
+            "without estimation; NAME is one of " + ", ".join(BELIEF_NAMES) + " or all. "
+            "table1 and risk store every episode in OUT/EXPERIMENT/SETTINGS-NOISE_MODEL and "
+            "resume there when run again."
+        ),
+    )
+    reproduce.add_argument("experiment", choices=("table1", "belief", "risk"))
+    reproduce.add_argument("name", nargs="?", default=None, help="the belief experiment")
+    reproduce.add_argument(
+        "--quick",
+        action="store_true",
+        help="table1: 10 episodes per setting instead of 50; risk: 40 instead of 200; "
+        "belief: 2 instead of 5",
+    )
+    reproduce.add_argument(
+        "--episodes", type=positive_int, default=None, help="episodes per setting"
+    )
+    reproduce.add_argument(
+        "--seed",
+        type=seed,
+        default=None,
+        help="first episode seed (default 1000 for table1 and risk, 2000 for belief)",
+    )
+    reproduce.add_argument(
+        "--out",
+        type=Path,
+        default=OUTPUT_ROOT,
+        help=f"output root (default {OUTPUT_ROOT}): OUT/table1/..., OUT/risk/..., OUT/belief/NAME",
+    )
+    reproduce.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="start afresh: remove the stored episodes (table1, risk) or the earlier "
+        "output (belief) first",
+    )
+    setting_arguments(reproduce)
+    where = reproduce.add_mutually_exclusive_group()
+    where.add_argument(
+        "--workers",
+        type=positive_int,
+        default=None,
+        help="table1: run the episodes on a new Dask LocalCluster of N workers "
+        "(default: a local process pool, one worker per core)",
+    )
+    where.add_argument(
+        "--scheduler",
+        type=address,
+        default=None,
+        help="table1: run the episodes on a running Dask scheduler, tcp://HOST:PORT",
+    )
+    report = commands.add_parser(
+        "report",
+        help="the table, intervals and histograms of stored sweeps",
+        description="Write report.md (the table with bootstrap intervals, cost histograms) "
+        "for every sweep stored by `rs3kit reproduce table1|risk` in DIR or under it.",
+    )
+    report.add_argument(
+        "directory",
+        type=Path,
+        help="a sweep's folder (OUT/table1/SETTINGS-NOISE_MODEL) or a folder above sweeps",
+    )
+
+
+def check(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """Refuse argument combinations that mean nothing (usage errors, status 2).
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The ``rs3kit`` parser (its ``error`` exits).
+    args : argparse.Namespace
+        The parsed arguments.
+    """
+    if args.experiment == "belief" and args.name not in (*BELIEF_NAMES, "all"):
+        parser.error(
+            f"reproduce belief needs NAME, one of {', '.join(BELIEF_NAMES)} or all "
+            f"(got {args.name!r})"
+        )
+    if args.experiment == "belief" and (args.settings is not None or args.noise_model is not None):
+        parser.error("--settings and --noise-model are options of reproduce table1 and risk")
+    if args.experiment in ("table1", "risk") and args.name is not None:
+        parser.error(f"reproduce {args.experiment} takes no NAME (got {args.name!r})")
+
+
+def reproduce(args: argparse.Namespace) -> int:
+    """Run the ``reproduce`` command.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments.
+
+    Returns
+    -------
+    int
+        The exit status (1 if an episode failed).
+    """
+    if args.experiment == "belief":
+        return _belief(args)
+    return _sweep(args)
+
+
+def _belief(args: argparse.Namespace) -> int:
+    """``reproduce belief NAME``."""
+    from rs3kit.experiments.belief import run_belief, write_runs
+    from rs3kit.plotting import plot_belief, plot_trajectories
+
+    names = list(BELIEF_SETUPS) if args.name == "all" else [args.name]
+    episodes = args.episodes or (2 if args.quick else 5)
+    first = 2000 if args.seed is None else args.seed
+    root = args.out / "belief"
+    prepare(args.out)
+    for name in names:
+        patterns = ("results.json", "with_*.npz", "without_*.npz", "*.png")
+        claim(root / name, patterns, what=f"reproduce belief {name}", overwrite=args.overwrite)
+    print(f"RS3 (CVaR 0.9) on a particle filter's belief: {episodes} episodes, seeds from {first}")
+    print(
+        f"{'experiment':<22}{'estimation':>11}{'mean':>9}{'CVaR 0.9':>10}{'final err':>10}"
+        f"{'estimate':>10}{'wall s':>8}"
+    )
+    for name in names:
+        setup = BELIEF_SETUPS[name]
+        folder = root / name
+        runs = []
+        for estimate in (True, False):
+            run, trajectories = run_belief(
+                setup, episodes, estimate=estimate, seed=first, progress=True
+            )
+            runs.append(run)
+            label = "with" if estimate else "without"
+            estimates = run.parameter_estimate
+            shown = float(estimates[:, 0].mean()) if estimates.size else math.nan
+            print(
+                f"{name:<22}{label:>11}{run.mean:9.1f}{run.cvar:10.1f}"
+                f"{run.final_error.mean():10.3f}{shown:10.3f}{run.wall_time_s:8.1f}"
+            )
+            model = setup.model()
+            for index, trajectory in enumerate(trajectories):
+                trajectory.save(folder / f"{label}_{index:03d}.npz")
+            title = f"RS3 CVaR(0.9), {name}, {label} estimation"
+            plot_trajectories(
+                trajectories,
+                folder / f"trajectories_{label}.png",
+                state_names=model.state_names,
+                control_names=model.control_names,
+                dt=model.dt,
+                angles=tuple(model.angle_states),
+                title=f"{title}: {len(trajectories)} episodes",
+            )
+            estimated = list(setup.prior) if estimate and setup.case == "parameter" else []
+            plot_belief(
+                trajectories[0],
+                folder / f"belief_{label}.png",
+                names=[*model.state_names, *estimated],
+                dt=model.dt,
+                true_parameters=[setup.true_parameters[n] for n in estimated],
+            )
+        write_runs(runs, folder / "results.json")
+    shown = listing([f"{root / name}" for name in names], limit=2)
+    print(
+        f"wrote {shown}: results.json, {episodes} episodes with and without estimation, "
+        "figures trajectories_*.png, belief_*.png"
+    )
+    return 0
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    """``reproduce table1`` and ``reproduce risk``: a resumable sweep."""
+    from contextlib import nullcontext
+    from dataclasses import asdict
+
+    from rs3kit.experiments import (
+        METHODS,
+        PAPER_TABLE1,
+        SETTINGS,
+        Table1Row,
+        format_table1,
+        load_settings,
+    )
+    from rs3kit.experiments.report import risk_differences, summarise, write_report
+    from rs3kit.experiments.sweep import ResultStore, dask_executor, run_sweep, table1_tasks
+
+    risk = args.experiment == "risk"
+    quick, full = (40, 200) if risk else (10, 50)
+    episodes = args.episodes or (quick if args.quick else full)
+    first = 1000 if args.seed is None else args.seed
+    settings = load_settings(args.settings)
+    noise_model = args.noise_model or settings.noise_model
+    folder = args.out / args.experiment / f"{Path(args.settings).stem}-{noise_model}"
+    prepare(args.out)
+    _claim_store(folder, args.overwrite)
+    cells = [("pendulum", 3.0), ("cartpole", 2.0)] if risk else SETTINGS
+    tasks = table1_tasks(
+        episodes,
+        seed=first,
+        cells=cells,
+        methods=("RS3", "MPPI") if risk else METHODS,
+        settings=args.settings,
+        noise_model=noise_model,
+    )
+    store = ResultStore(
+        folder,
+        {
+            "sweep": args.experiment,
+            "episodes": episodes,
+            "seed": first,
+            "settings": str(args.settings),
+            "noise_model": noise_model,
+        },
+    )
+    start = time.perf_counter()
+    where = (
+        dask_executor(workers=args.workers, scheduler=args.scheduler)
+        if args.workers or args.scheduler
+        else nullcontext(None)
+    )
+    with where as executor:
+        summary = run_sweep(tasks, store, executor=executor, progress=True)
+    keys = {task.key for task in tasks}
+    counts = (
+        f"{summary.completed} episodes run, {summary.skipped} already stored, "
+        f"{summary.failed} failed; wall time {time.perf_counter() - start:.0f} s"
+    )
+    write_report(folder)
+    wrote = f"wrote {folder}: report.md, report.json, costs_*.png, the episodes in done/"
+    if risk:
+        print(
+            f"Risk sensitivity: RS3 (CVaR 0.9) against MPPI (mean), {episodes} episodes from "
+            f"seed {first}, settings {args.settings}, {noise_model} noise"
+        )
+        print(
+            f"{'setting':<14}{'CVaR RS3':>10}{'CVaR MPPI':>11}{'difference [90 % CI]':>26}"
+            f"{'mean difference [90 % CI]':>31}"
+        )
+        for d in risk_differences(store, keys):
+            cvar = _with_interval(d.cvar_difference, d.cvar_difference_ci)
+            mean = _with_interval(d.mean_difference, d.mean_difference_ci)
+            setting = f"{d.system[:4]} {d.noise}"
+            print(f"{setting:<14}{d.cvar_rs3:10.1f}{d.cvar_mppi:11.1f}{cvar:>26}{mean:>31}")
+        print(counts)
+        print(wrote + ", risk.json")
+        return 0 if summary.failed == 0 else 1
+    rows = [
+        Table1Row(r.system, r.noise, r.method, r.mean, r.var, r.cvar, r.episodes)
+        for r in summarise(store, keys)
+    ]
+    for system, table in PAPER_TABLE1.items():
+        for method, by_noise in table.items():
+            for noise, (mean, var, cvar) in by_noise.items():
+                rows.append(Table1Row(system, noise, f"{method} (paper)", mean, var, cvar, 0))
+    print(
+        f"Table 1: episode costs over {episodes} seeded episodes per setting (noise std s), "
+        f"settings {args.settings}, {noise_model} noise"
+    )
+    print(format_table1(rows))
+    print(counts)
+    (folder / "table1.json").write_text(json.dumps([asdict(row) for row in rows], indent=2))
+    print(wrote + ", table1.json")
+    return 0 if summary.failed == 0 else 1
+
+
+def _claim_store(folder: Path, overwrite: bool) -> None:
+    """Resume a sweep's store, clear it with ``overwrite``, refuse another output there."""
+    if not folder.is_dir():
+        return
+    foreign = [
+        path.name
+        for path in folder.iterdir()
+        if path.name not in (*_STORE_PARTS, "report.md", "report.json", "risk.json", "table1.json")
+        and not path.name.startswith(("costs_", "."))
+    ]
+    if foreign and not overwrite:
+        message = (
+            f"{folder} holds files that are not a sweep's ({', '.join(sorted(foreign)[:3])}); "
+            "pass --overwrite to replace them or choose another --out"
+        )
+        raise UsageError(message)
+    if overwrite:
+        shutil.rmtree(folder)
+
+
+def _with_interval(value: float, interval: tuple[float, float]) -> str:
+    """``+1.2 [-0.3, +2.5]``."""
+    return f"{value:+.1f} [{interval[0]:+.1f}, {interval[1]:+.1f}]"
+
+
+def report(args: argparse.Namespace) -> int:
+    """Run the ``report`` command: every sweep in ``DIR`` or under it.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments.
+
+    Returns
+    -------
+    int
+        The exit status.
+
+    Raises
+    ------
+    FileNotFoundError
+        If ``DIR`` is no folder or holds no sweep.
+    """
+    from rs3kit.experiments.report import write_report
+
+    directory = args.directory
+    if not directory.is_dir() or (directory / "done").is_dir():
+        print(f"wrote {write_report(directory)}")
+        return 0
+    sweeps = sorted(path.parent for path in directory.rglob("done") if path.is_dir())
+    if not sweeps:
+        message = (
+            f"{directory} holds no stored results (done/*.json), in it or under it "
+            "(give a sweep's folder, OUT/table1/SETTINGS-NOISE_MODEL, or a folder above one)"
+        )
+        raise FileNotFoundError(message)
+    for sweep in sweeps:
+        print(f"wrote {write_report(sweep)}")
+    return 0

@@ -1,0 +1,307 @@
+"""``rs3kit run``: RS3 MPC on a swing-up, its configuration written beside its results."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+from rs3kit.cli._common import (
+    OUTPUT_ROOT,
+    UsageError,
+    claim,
+    level,
+    listing,
+    non_negative,
+    plural,
+    positive_int,
+    seed,
+    setting_arguments,
+)
+from rs3kit.experiments.comparison import RISKS
+from rs3kit.experiments.config import RunConfig
+
+# What `rs3kit run` writes into its folder.
+RUN_FILES = (
+    "summary.json",
+    "config.toml",
+    "episode_*.npz",
+    "trajectories.png",
+    "costs.png",
+    "success.png",
+)
+
+# Options that pick a settings cell: they have no meaning beside --config.
+_CELL_OPTIONS = {"system": "SYSTEM", "settings": "--settings", "policy": "--policy"}
+
+
+def add_parser(commands: argparse._SubParsersAction) -> None:
+    """Add the ``run`` command.
+
+    Parameters
+    ----------
+    commands : argparse._SubParsersAction
+        The subcommands of ``rs3kit``.
+    """
+    run = commands.add_parser(
+        "run",
+        help="run RS3 MPC on a system and summarise the episode costs",
+        description=(
+            "Run the RS3 controller on a swing-up task of the paper's comparison "
+            "(control noise N(0, s^2), known state) and report the mean, VaR and CVaR "
+            "of the episode costs. The controller comes from a settings file (the cell "
+            "nearest --noise); the options below override its values. The run's "
+            "configuration is written to OUT/config.toml: --config FILE repeats it bit "
+            "for bit (other options given beside it override the file's values)."
+        ),
+    )
+    run.add_argument(
+        "system",
+        nargs="?",
+        default=None,
+        choices=("pendulum", "cartpole"),
+        help="the task (default pendulum)",
+    )
+    run.add_argument(
+        "--config",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="run the configuration of an earlier run (its config.toml)",
+    )
+    run.add_argument("--noise", type=non_negative, default=None, help="control-noise std s (1)")
+    run.add_argument("--episodes", type=positive_int, default=None, help="episodes (10)")
+    run.add_argument(
+        "--steps", type=positive_int, default=None, help="episode length (default: the task's)"
+    )
+    run.add_argument("--seed", type=seed, default=None, help="first episode seed (1000)")
+    run.add_argument(
+        "--risk",
+        choices=tuple(RISKS),
+        default=None,
+        help="the controller's risk measure over the scenarios: cvar (RS3), mean (MPPI) or "
+        "worst (default cvar)",
+    )
+    run.add_argument(
+        "--gamma", type=level, default=None, help="risk level of the CVaR and of the summary (0.9)"
+    )
+    setting_arguments(run)
+    run.add_argument(
+        "--policy",
+        choices=("open_loop", "linear_feedback"),
+        default=None,
+        help="policy class (default open_loop, the paper's)",
+    )
+    run.add_argument("--horizon", type=positive_int, default=None, help="planning horizon T")
+    run.add_argument("--samples", type=positive_int, default=None, help="candidates N")
+    run.add_argument("--scenarios", type=positive_int, default=None, help="scenarios M")
+    run.add_argument(
+        "--iterations",
+        type=positive_int,
+        default=None,
+        help="search iterations K per step (the first step keeps its own)",
+    )
+    run.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help=f"output folder (default {OUTPUT_ROOT}/run-SYSTEM-sNOISE)",
+    )
+    run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    run.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace an earlier run in the output folder (only its files are removed)",
+    )
+
+
+def run_config(args: argparse.Namespace) -> RunConfig:
+    """The run the arguments ask for.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed ``run`` arguments.
+
+    Returns
+    -------
+    RunConfig
+        The configuration file's run, or the settings cell's, with the
+        options' overrides.
+
+    Raises
+    ------
+    UsageError
+        If ``--config`` comes with an option that picks a settings cell.
+    """
+    from rs3kit.experiments.config import load_run_config, with_overrides
+    from rs3kit.experiments.settings import DEFAULT_SETTINGS, load_settings
+
+    if args.config is not None:
+        given = [flag for name, flag in _CELL_OPTIONS.items() if getattr(args, name) is not None]
+        if given:
+            message = (
+                f"--config holds the controller; {', '.join(given)} would pick another "
+                "(edit the file instead)"
+            )
+            raise UsageError(message)
+        config = load_run_config(args.config)
+    else:
+        settings = args.settings or DEFAULT_SETTINGS
+        setup = load_settings(settings).setup(
+            args.system or "pendulum",
+            1.0 if args.noise is None else args.noise,
+            args.policy or "open_loop",
+            noise_model=args.noise_model,
+        )
+        config = RunConfig(setup, settings=str(settings))
+    return with_overrides(
+        config,
+        episodes=args.episodes,
+        seed=args.seed,
+        risk=args.risk,
+        steps=args.steps,
+        noise=args.noise,
+        noise_model=args.noise_model,
+        gamma=args.gamma,
+        horizon=args.horizon,
+        n_samples=args.samples,
+        n_scenarios=args.scenarios,
+        n_iterations=args.iterations,
+    )
+
+
+def default_folder(config: RunConfig) -> Path:
+    """``rs3kit-output/run-pendulum-s1`` (with the policy and risk where not the defaults).
+
+    Parameters
+    ----------
+    config : RunConfig
+        The run.
+
+    Returns
+    -------
+    pathlib.Path
+        The folder.
+    """
+    setup = config.setup
+    name = f"run-{setup.system}-s{setup.noise:g}"
+    if setup.policy != "open_loop":
+        name += f"-{setup.policy.replace('_', '-')}"
+    if config.risk != "cvar":
+        name += f"-{config.risk}"
+    return OUTPUT_ROOT / name
+
+
+def method_label(config: RunConfig) -> str:
+    """``RS3, CVaR(0.9)``, ``MPPI (mean)`` or ``RS3, worst case``."""
+    if config.risk == "cvar":
+        return f"RS3, CVaR({config.setup.gamma:g})"
+    return "MPPI (mean)" if config.risk == "mean" else "RS3, worst case"
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the ``run`` command.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments.
+
+    Returns
+    -------
+    int
+        The exit status.
+    """
+    from rs3kit.experiments import run_setup
+    from rs3kit.experiments.config import run_config_toml
+    from rs3kit.risk import CVaR
+    from rs3kit.sim import ends_upright
+
+    config = run_config(args)
+    setup = config.setup
+    out = default_folder(config) if args.out is None else args.out
+    claim(out, RUN_FILES, what="rs3kit run", overwrite=args.overwrite)
+    (out / "config.toml").write_text(run_config_toml(config))
+    risk = CVaR(setup.gamma) if config.risk == "cvar" else RISKS[config.risk]
+    policy = setup.policy.replace("_", "-")
+    print(
+        f"{method_label(config)} MPC on the {setup.system}: noise s = {setup.noise:g} "
+        f"({setup.noise_model}), {plural(config.episodes, 'episode')} of {setup.steps} steps "
+        f"from seed {config.seed}, {policy} policy, settings {config.settings}"
+    )
+    start = time.perf_counter()
+    evaluation, trajectories = run_setup(
+        setup, config.episodes, risk=risk, seed=config.seed, progress=True
+    )
+    wall = time.perf_counter() - start
+    steps = sum(t.solve_times.size for t in trajectories)
+    per_step_ms = 1e3 * float(sum(t.solve_times.sum() for t in trajectories) / steps)
+    angle = setup.angles[0]
+    upright = sum(ends_upright(t, angle) for t in trajectories)
+    gamma = f"{setup.gamma:g}"
+    print(
+        f"{'mean':>10}{'VaR ' + gamma:>10}{'CVaR ' + gamma:>10}{'upright':>9}"
+        f"{'ms/step':>9}{'wall s':>8}"
+    )
+    print(
+        f"{evaluation.mean:10.1f}{evaluation.var:10.1f}{evaluation.cvar:10.1f}"
+        f"{f'{upright}/{len(trajectories)}':>9}{per_step_ms:9.1f}{wall:8.1f}"
+    )
+    summary = {
+        "system": setup.system,
+        "noise": setup.noise,
+        "noise_model": setup.noise_model,
+        "policy": setup.policy,
+        "risk": config.risk,
+        "gamma": setup.gamma,
+        "episodes": config.episodes,
+        "seeds": evaluation.seeds.tolist(),
+        "costs": evaluation.costs.tolist(),
+        "mean": evaluation.mean,
+        "var": evaluation.var,
+        "cvar": evaluation.cvar,
+        "upright": int(upright),
+        "wall_time_s": wall,
+        "ms_per_step": per_step_ms,
+        "settings": config.settings,
+        "config": "config.toml",
+    }
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    episodes = []
+    for index, trajectory in enumerate(trajectories):
+        episodes.append(f"episode_{index:03d}.npz")
+        trajectory.save(out / episodes[-1])
+    figures = [] if args.no_figures else _figures(config, trajectories, evaluation.costs, out)
+    wrote = f"wrote {out}: summary.json, config.toml, {plural(len(episodes), 'episode')}"
+    wrote += f" ({listing(episodes)})"
+    print(wrote + (f", figures {', '.join(figures)}" if figures else ""))
+    return 0
+
+
+def _figures(config: RunConfig, trajectories: list, costs: object, out: Path) -> list[str]:
+    """The run's three figures, titled; their names."""
+    from rs3kit.experiments import make_model
+    from rs3kit.plotting import plot_cost_histogram, plot_success, plot_trajectories
+
+    setup = config.setup
+    model = make_model(setup)
+    title = (
+        f"{method_label(config)}, {setup.system}, noise s = {setup.noise:g} "
+        f"({setup.noise_model}), {setup.policy.replace('_', '-')}"
+    )
+    plot_trajectories(
+        trajectories,
+        out / "trajectories.png",
+        state_names=model.state_names,
+        control_names=model.control_names,
+        dt=model.dt,
+        angles=setup.angles,
+        title=f"{title}: {plural(len(trajectories), 'episode')}",
+    )
+    plot_cost_histogram(
+        costs, out / "costs.png", gamma=setup.gamma, title=f"episode costs\n{title}"
+    )
+    plot_success(trajectories, out / "success.png", angle=setup.angles[0], dt=model.dt, title=title)
+    return ["trajectories.png", "costs.png", "success.png"]

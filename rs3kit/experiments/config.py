@@ -1,0 +1,295 @@
+"""Run configurations as TOML files: what ``rs3kit run`` did, to edit and run again.
+
+Every ``rs3kit run`` writes ``config.toml`` beside its ``summary.json``: the
+task (system, noise and its model, episode length, start, cost weights), the
+episodes and seeds, the risk measure and every controller and sampling
+setting. ``rs3kit run --config FILE`` reads it back and repeats the run bit
+for bit; options given beside ``--config`` override the file's values.
+
+Examples
+--------
+>>> from rs3kit.experiments import load_settings
+>>> config = RunConfig(load_settings("hand").setup("pendulum", 1.0), episodes=3)
+>>> read_run_config(run_config_toml(config)) == config
+True
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass, fields, replace
+from pathlib import Path
+from typing import Any
+
+from rs3kit import __version__
+from rs3kit._toml import toml_text
+from rs3kit._validation import check_positive_int
+from rs3kit.experiments.comparison import RISKS, ComparisonSetup
+from rs3kit.mpc import RS3Config
+from rs3kit.search import ConstantSchedule, PowerSchedule, StepSchedule
+
+__all__ = [
+    "RunConfig",
+    "load_run_config",
+    "read_run_config",
+    "run_config_toml",
+    "with_overrides",
+]
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """One ``rs3kit run``: a setting, its episodes and seeds, the risk measure.
+
+    Parameters
+    ----------
+    setup : ComparisonSetup
+        The task and the controller, every setting written down.
+    episodes : int, default 10
+        Episodes; episode ``e`` uses seed ``seed + e``.
+    seed : int, default 1000
+        The first episode seed (the evaluation seeds; tuning used 5000 and up).
+    risk : {"cvar", "mean", "worst"}, default "cvar"
+        The controller's risk measure (``"mean"`` is MPPI): CVaR at
+        ``setup.gamma``, the expectation or the worst case of the scenario
+        costs.
+    settings : str, default "tuned"
+        Where the controller's values came from (a packaged settings name or
+        a file); kept as a record, the values themselves are in ``setup``.
+
+    Raises
+    ------
+    ValueError
+        If ``episodes`` is not positive, ``seed`` is negative or ``risk`` is
+        unknown.
+    """
+
+    setup: ComparisonSetup
+    episodes: int = 10
+    seed: int = 1000
+    risk: str = "cvar"
+    settings: str = "tuned"
+
+    def __post_init__(self) -> None:
+        """Validate the run's own values (the setup validates itself)."""
+        if not isinstance(self.setup, ComparisonSetup):
+            message = f"setup must be a ComparisonSetup, got {type(self.setup).__name__}"
+            raise TypeError(message)
+        check_positive_int(self.episodes, "episodes")
+        check_positive_int(self.seed, "seed", minimum=0)
+        if self.risk not in RISKS:
+            message = f"risk must be one of {tuple(RISKS)}, got {self.risk!r}"
+            raise ValueError(message)
+
+
+def _schedule_table(schedule: StepSchedule) -> dict[str, object]:
+    if isinstance(schedule, ConstantSchedule):
+        return {"schedule": "constant", "step_size": float(schedule.step_size)}
+    if isinstance(schedule, PowerSchedule):
+        return {
+            "schedule": "power",
+            "scale": float(schedule.scale),
+            "offset": float(schedule.offset),
+            "power": float(schedule.power),
+        }
+    message = (
+        f"a run configuration holds a ConstantSchedule or a PowerSchedule, "
+        f"got {type(schedule).__name__}"
+    )
+    raise TypeError(message)
+
+
+def _schedule(table: dict[str, Any], origin: str) -> StepSchedule:
+    table = dict(table)
+    kind = table.pop("schedule", None)
+    try:
+        if kind == "constant":
+            return ConstantSchedule(**table)
+        if kind == "power":
+            return PowerSchedule(**table)
+    except TypeError as error:
+        message = f"{origin}: [controller.step_size]: {error}"
+        raise ValueError(message) from error
+    message = f"{origin}: [controller.step_size] schedule must be 'constant' or 'power'"
+    message += f", got {kind!r}"
+    raise ValueError(message)
+
+
+# The keys of each table, in the order they are written.
+_TASK_KEYS = ("system", "noise", "noise_model", "steps", "x0", "q", "r", "angles", "gamma")
+_POLICY_KEYS = (
+    "policy",
+    "horizon",
+    "sampling",
+    "sampling_variance",
+    "gain_variance",
+    "kappa",
+)
+_SEARCH_KEYS = tuple(f.name for f in fields(RS3Config) if f.name != "step_size")
+_OPTIONAL = ("first_iterations", "polyak_from")  # None: left out of the file
+
+
+def run_config_toml(config: RunConfig) -> str:
+    """The TOML text of a run configuration (what :func:`read_run_config` reads back).
+
+    Parameters
+    ----------
+    config : RunConfig
+        The run.
+
+    Returns
+    -------
+    str
+        The file's text: tables ``[run]``, ``[task]``, ``[controller]`` and
+        ``[controller.step_size]``.
+    """
+    setup = config.setup
+    controller: dict[str, object] = {key: getattr(setup, key) for key in _POLICY_KEYS}
+    for key in _SEARCH_KEYS:
+        value = getattr(setup.controller, key)
+        if value is not None:
+            controller[key] = value
+    controller["step_size"] = _schedule_table(setup.controller.step_size)
+    task = {key: getattr(setup, key) for key in _TASK_KEYS}
+    document = {
+        "run": {
+            "episodes": config.episodes,
+            "seed": config.seed,
+            "risk": config.risk,
+            "settings": config.settings,
+        },
+        "task": {key: list(v) if isinstance(v, tuple) else v for key, v in task.items()},
+        "controller": controller,
+    }
+    header = (
+        f"rs3kit run configuration (rs3kit {__version__}).\n"
+        "`rs3kit run --config FILE` repeats this run bit for bit; edit any value to change it.\n"
+        "Episode e uses seed `seed + e`; the controller settings are those of [controller]."
+    )
+    return toml_text(document, header=header)
+
+
+def _table(data: dict[str, Any], name: str, keys: tuple[str, ...], origin: str) -> dict[str, Any]:
+    table = data.get(name)
+    if not isinstance(table, dict):
+        message = f"{origin}: needs a [{name}] table"
+        raise ValueError(message)
+    unknown = set(table) - set(keys)
+    if unknown:
+        message = f"{origin}: [{name}] has unknown keys {sorted(unknown)} (known: {list(keys)})"
+        raise ValueError(message)
+    missing = [key for key in keys if key not in table and key not in _OPTIONAL]
+    if missing:
+        message = f"{origin}: [{name}] lacks {missing}"
+        raise ValueError(message)
+    return table
+
+
+def read_run_config(text: str, *, origin: str = "the run configuration") -> RunConfig:
+    """Parse the TOML text of a run configuration.
+
+    Parameters
+    ----------
+    text : str
+        The text (as :func:`run_config_toml` writes it).
+    origin : str, optional
+        Named in error messages (the file's path).
+
+    Returns
+    -------
+    RunConfig
+        The run, validated.
+
+    Raises
+    ------
+    ValueError
+        If the text is not TOML, a table or key is missing or unknown, or a
+        value is out of range; the message names the table and the key.
+    """
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        message = f"{origin} is not valid TOML: {error}"
+        raise ValueError(message) from error
+    unknown = set(data) - {"run", "task", "controller"}
+    if unknown:
+        message = f"{origin}: unknown tables {sorted(unknown)} (known: run, task, controller)"
+        raise ValueError(message)
+    run = _table(data, "run", ("episodes", "seed", "risk", "settings"), origin)
+    task = _table(data, "task", _TASK_KEYS, origin)
+    controller = dict(
+        _table(data, "controller", (*_POLICY_KEYS, *_SEARCH_KEYS, "step_size"), origin)
+    )
+    step = controller.pop("step_size")
+    if not isinstance(step, dict):
+        message = f"{origin}: step_size must be a [controller.step_size] table"
+        raise ValueError(message)
+    try:
+        search = RS3Config(
+            step_size=_schedule(step, origin),
+            first_iterations=controller.pop("first_iterations", None),
+            polyak_from=controller.pop("polyak_from", None),
+            **{key: controller.pop(key) for key in _SEARCH_KEYS if key in controller},
+        )
+        setup = ComparisonSetup(
+            **{key: tuple(v) if isinstance(v, list) else v for key, v in task.items()},
+            controller=search,
+            **controller,
+        )
+        return RunConfig(setup, **run)
+    except (TypeError, ValueError) as error:
+        message = f"{origin}: {error}"
+        raise ValueError(message) from error
+
+
+def load_run_config(path: str | Path) -> RunConfig:
+    """Read a run configuration file (``config.toml`` of an ``rs3kit run``).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The file.
+
+    Returns
+    -------
+    RunConfig
+        The run.
+
+    Raises
+    ------
+    ValueError
+        If the file does not exist or does not hold a valid configuration
+        (the message names the file, the table and the key).
+    """
+    path = Path(path)
+    if not path.is_file():
+        message = f"the run configuration {path} does not exist"
+        raise ValueError(message)
+    return read_run_config(path.read_text(), origin=str(path))
+
+
+def with_overrides(config: RunConfig, **values: Any) -> RunConfig:
+    """A run configuration with some values replaced (``None`` keeps the value).
+
+    Parameters
+    ----------
+    config : RunConfig
+        The run.
+    **values
+        ``episodes``, ``seed``, ``risk``, ``steps``, ``noise``,
+        ``noise_model``, ``gamma``, ``horizon``, ``n_samples``,
+        ``n_scenarios``, ``n_iterations``.
+
+    Returns
+    -------
+    RunConfig
+        The new run.
+    """
+    given = {key: value for key, value in values.items() if value is not None}
+    run = {key: given.pop(key) for key in ("episodes", "seed", "risk") if key in given}
+    search = {
+        key: given.pop(key) for key in ("n_samples", "n_scenarios", "n_iterations") if key in given
+    }
+    controller = replace(config.setup.controller, **search)
+    setup = replace(config.setup, controller=controller, **given)
+    return replace(config, setup=setup, **run)
