@@ -1,0 +1,85 @@
+"""Run configurations: TOML round trips, overrides and errors that name the key."""
+
+import tomllib
+from dataclasses import replace
+
+import pytest
+
+from rs3kit.experiments import (
+    RunConfig,
+    load_run_config,
+    load_settings,
+    read_run_config,
+    run_config_toml,
+    with_overrides,
+)
+from rs3kit.search import ConstantSchedule, PowerSchedule
+
+
+@pytest.mark.parametrize(
+    ("settings", "system", "noise", "policy"),
+    [
+        ("tuned", "pendulum", 3.0, "open_loop"),
+        ("tuned", "cartpole", 0.0, "open_loop"),
+        ("hand", "cartpole", 2.0, "linear_feedback"),
+    ],
+)
+def test_every_packaged_cell_round_trips(settings, system, noise, policy) -> None:
+    setup = load_settings(settings).setup(system, noise, policy)
+    config = RunConfig(setup, episodes=7, seed=3, risk="mean", settings=settings)
+    text = run_config_toml(config)
+    assert read_run_config(text) == config
+    assert text.startswith("# rs3kit run configuration")
+
+
+def test_schedules_none_values_and_floats_round_trip_exactly(tmp_path) -> None:
+    setup = load_settings("hand").setup("pendulum", 1.0)
+    for schedule in (PowerSchedule(0.7, offset=2.0, power=0.75), ConstantSchedule(1 / 3)):
+        controller = replace(
+            setup.controller, step_size=schedule, first_iterations=None, polyak_from=None
+        )
+        config = RunConfig(replace(setup, controller=controller, noise=0.1 + 0.2))
+        path = tmp_path / "config.toml"
+        path.write_text(run_config_toml(config))
+        back = load_run_config(path)
+        assert back == config
+        assert back.setup.noise == 0.1 + 0.2  # 0.30000000000000004, not 0.3
+        assert back.setup.controller.first_iterations is None
+        assert "first_iterations" not in tomllib.loads(path.read_text())["controller"]
+
+
+def test_overrides_replace_only_what_is_given() -> None:
+    config = RunConfig(load_settings("tuned").setup("pendulum", 2.0))
+    changed = with_overrides(config, episodes=4, n_samples=64, gamma=0.5, horizon=None)
+    assert changed.episodes == 4
+    assert changed.setup.controller.n_samples == 64
+    assert changed.setup.gamma == 0.5
+    assert changed.setup.horizon == config.setup.horizon
+    assert changed.setup.controller.n_iterations == config.setup.controller.n_iterations
+
+
+@pytest.mark.parametrize(
+    ("edit", "match"),
+    [
+        (("[run]", "[runs]"), "unknown tables \\['runs'\\]"),
+        (("n_samples = ", "n_sample = "), "\\[controller\\] has unknown keys \\['n_sample'\\]"),
+        (("episodes = 10\n", ""), "\\[run\\] lacks \\['episodes'\\]"),
+        (('risk = "cvar"', 'risk = "median"'), "risk must be one of"),
+        (('schedule = "constant"', 'schedule = "cosine"'), "schedule must be 'constant' or"),
+        (("gamma = 0.9", "gamma = 1.5"), "gamma"),
+        (('system = "pendulum"', 'system = "acrobot"'), "system must be one of"),
+        (("seed = 1000", "seed = -1"), "seed"),
+        (("[task]", "[task"), "is not valid TOML"),
+    ],
+)
+def test_bad_files_name_the_table_and_key(edit, match) -> None:
+    text = run_config_toml(RunConfig(load_settings("hand").setup("pendulum", 1.0)))
+    old, new = edit
+    assert old in text
+    with pytest.raises(ValueError, match=match):
+        read_run_config(text.replace(old, new, 1), origin="my.toml")
+
+
+def test_a_missing_file_is_a_clear_error(tmp_path) -> None:
+    with pytest.raises(ValueError, match="does not exist"):
+        load_run_config(tmp_path / "none.toml")

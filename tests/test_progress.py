@@ -1,0 +1,48 @@
+"""Progress: a bar on a terminal, log lines elsewhere, nothing when disabled."""
+
+import io
+
+from rs3kit._progress import Progress, track
+
+
+class Terminal(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+def test_lines_in_a_pipe_first_then_every_interval_then_the_end() -> None:
+    stream = io.StringIO()
+    with Progress(5, "episodes", stream=stream, interval=3600.0) as progress:
+        for _ in range(5):
+            progress.update(failed=0)
+    lines = stream.getvalue().splitlines()
+    assert len(lines) == 2  # the first update, then the final count
+    assert lines[0].startswith("episodes: 1/5 done, 0 s elapsed, about ")
+    assert lines[0].endswith("left (failed 0)")
+    assert lines[1] == "episodes: 5/5 done, 0 s elapsed (failed 0)"
+
+
+def test_a_zero_interval_writes_every_update_and_no_duplicate_at_the_end() -> None:
+    stream = io.StringIO()
+    assert list(track(range(3), 3, "steps", stream=stream)) == [0, 1, 2]
+    stream = io.StringIO()
+    with Progress(3, "steps", stream=stream, interval=0.0) as progress:
+        for _ in range(3):
+            progress.update()
+    assert [line.split(",")[0] for line in stream.getvalue().splitlines()] == [
+        "steps: 1/3 done",
+        "steps: 2/3 done",
+        "steps: 3/3 done",
+    ]
+
+
+def test_a_terminal_gets_a_bar_and_disabled_progress_writes_nothing() -> None:
+    terminal = Terminal()
+    with Progress(2, "episodes", stream=terminal) as progress:
+        progress.update()
+        progress.update()
+    assert "\r" in terminal.getvalue()
+    assert "2/2" in terminal.getvalue()
+    quiet = io.StringIO()
+    assert list(track([1, 2], 2, "episodes", enabled=False, stream=quiet)) == [1, 2]
+    assert quiet.getvalue() == ""
