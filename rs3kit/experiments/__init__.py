@@ -4,7 +4,9 @@
 hold the comparison of Table 1, :mod:`~rs3kit.experiments.settings` its
 controllers as files and :mod:`~rs3kit.experiments.tuning` the Optuna
 studies that find them; :mod:`~rs3kit.experiments.config` the
-configuration of one ``rs3kit run`` as a file; :mod:`~rs3kit.experiments.belief` the
+configuration of one ``rs3kit run`` as a file;
+:mod:`~rs3kit.experiments.gym_pendulum` RS3 on gymnasium's own
+``Pendulum-v1``; :mod:`~rs3kit.experiments.belief` the
 belief-space experiments (RS3 on a particle filter's belief);
 :mod:`~rs3kit.experiments.sweep` and :mod:`~rs3kit.experiments.report` the
 Monte-Carlo sweeps on any executor (a process pool, Dask) with a resumable
@@ -40,6 +42,12 @@ from rs3kit.experiments.config import (
     read_run_config,
     run_config_toml,
     with_overrides,
+)
+from rs3kit.experiments.gym_pendulum import (
+    PENDULUM_V1_COST,
+    PendulumV1Result,
+    pendulum_v1_controller,
+    run_pendulum_v1,
 )
 from rs3kit.experiments.policies import (
     FeedbackComparison,
@@ -97,6 +105,7 @@ __all__ = [
     "METHODS",
     "PACKAGED",
     "PAPER_TABLE1",
+    "PENDULUM_V1_COST",
     "POLICIES",
     "RISKS",
     "SETTINGS",
@@ -110,6 +119,7 @@ __all__ = [
     "FeedbackComparison",
     "NeuralTraining",
     "NeuralTrainingResult",
+    "PendulumV1Result",
     "ReportRow",
     "ResultStore",
     "RunConfig",
@@ -136,12 +146,14 @@ __all__ = [
     "measure_warm_step",
     "pendulum_network",
     "pendulum_setup",
+    "pendulum_v1_controller",
     "read_run_config",
     "reproduce_table1",
     "run_belief",
     "run_belief_episode",
     "run_config_toml",
     "run_episode",
+    "run_pendulum_v1",
     "run_setup",
     "run_sweep",
     "run_task",

@@ -1,4 +1,7 @@
-"""Closed-loop simulation: :func:`simulate` one episode, :func:`evaluate` many."""
+"""Closed-loop simulation: :func:`simulate` one episode, :func:`evaluate` many.
+
+:func:`simulate_env` runs a controller on a gymnasium environment as the plant.
+"""
 
 from rs3kit.sim.closed_loop import (
     Controller,
@@ -9,6 +12,7 @@ from rs3kit.sim.closed_loop import (
     evaluate,
     simulate,
 )
+from rs3kit.sim.environment import simulate_env
 
 __all__ = [
     "Controller",
@@ -18,4 +22,5 @@ __all__ = [
     "episode_streams",
     "evaluate",
     "simulate",
+    "simulate_env",
 ]

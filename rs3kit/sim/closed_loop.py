@@ -120,6 +120,9 @@ class Trajectory:
     belief_mean, belief_std : ndarray of shape (K + 1, d) or None
         With an estimator: the mean and marginal standard deviations of its
         belief over ``y = [x, phi]`` after each measurement.
+    rewards : ndarray of shape (K,) or None
+        On a gymnasium environment (:func:`~rs3kit.sim.simulate_env`): the
+        environment's rewards (``running_costs`` holds their negatives).
     """
 
     states: FloatArray
@@ -131,6 +134,7 @@ class Trajectory:
     measurements: FloatArray | None = None
     belief_mean: FloatArray | None = None
     belief_std: FloatArray | None = None
+    rewards: FloatArray | None = None
 
     def save(self, path: str | Path) -> None:
         """Write the trajectory to a ``.npz`` file.
@@ -171,7 +175,7 @@ class Trajectory:
             )
 
 
-_OPTIONAL = ("measurements", "belief_mean", "belief_std")
+_OPTIONAL = ("measurements", "belief_mean", "belief_std", "rewards")
 
 
 def simulate(
@@ -298,10 +302,7 @@ def simulate(
     for k in range(steps):
         answer = controller.act(estimate)
         if not (isinstance(answer, tuple) and len(answer) == 2):
-            message = (
-                "controller.act must return (control, info), got "
-                f"{type(answer).__name__}"
-            )
+            message = f"controller.act must return (control, info), got {type(answer).__name__}"
             raise TypeError(message)
         control, info = answer
         control = real_array(control, "the control of controller.act")
