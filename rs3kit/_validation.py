@@ -312,6 +312,8 @@ def check_rng(rng: object, name: str = "rng") -> None:
     """
     if not isinstance(rng, np.random.Generator):
         message = f"{name} must be a numpy.random.Generator, got {type(rng).__name__}"
+        if isinstance(rng, (int, np.integer)) and not isinstance(rng, bool):
+            message += f" (for the seed {rng}, pass numpy.random.default_rng({rng}))"
         raise TypeError(message)
 
 

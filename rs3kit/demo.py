@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from rs3kit._validation import check_positive_int
+from rs3kit._validation import check_positive_int, check_rng
 from rs3kit.risk import CVaR, Expectation, RiskMeasure
 from rs3kit.sampling import AdaptiveGaussian
 from rs3kit.search import PowerSchedule, SearchConfig, StochasticSearch
@@ -108,6 +108,7 @@ def solve_static_problem(
     StaticProblemResult
         The answer, the grid optimum on the same scenarios and the risk.
     """
+    check_rng(rng)
     check_positive_int(n_scenarios, "n_scenarios")
     n_iterations = check_positive_int(n_iterations, "n_iterations", minimum=2)
     xi = rng.exponential(size=n_scenarios)

@@ -14,6 +14,7 @@ from rs3kit._validation import (
     check_finite,
     check_noise_model,
     check_positive_int,
+    check_rng,
     check_std,
 )
 from rs3kit.estimation.base import Estimator
@@ -179,6 +180,7 @@ class GaussianNoiseScenarios(ScenarioSource):
             :meth:`sample_initial`'s states, parameters and weights, and
             Gaussian noise.
         """
+        check_rng(rng)
         m = check_positive_int(n_scenarios, "n_scenarios")
         x0, params, weights = self.sample_initial(state, m, rng=rng)
         noise = _noise(self.std, m, horizon, rng, n_candidates)
@@ -237,6 +239,7 @@ class ControlNoise(GaussianNoiseScenarios):
         weights : None
             Uniform.
         """
+        check_rng(rng)
         m = check_positive_int(n_scenarios, "n_scenarios")
         state = as_array(state, "state", ndim=1, shape=(None,))
         check_finite(state, "state")
@@ -309,6 +312,7 @@ class BeliefScenarios(GaussianNoiseScenarios):
         weights : None
             Uniform (particles are drawn by their weights).
         """
+        check_rng(rng)
         m = check_positive_int(n_scenarios, "n_scenarios")
         x0, params = self.estimator.belief.sample(m, rng=rng)
         return x0, params, None

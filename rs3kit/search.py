@@ -37,7 +37,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rs3kit._validation import as_array, check_finite, check_positive_int, check_real
+from rs3kit._validation import as_array, check_finite, check_positive_int, check_real, check_rng
 from rs3kit.exceptions import ShapeError, StepSizeWarning
 from rs3kit.risk.base import RiskMeasure
 from rs3kit.sampling.base import SamplingDistribution
@@ -429,6 +429,7 @@ def run_search(
     ShapeError
         If ``evaluate`` returns costs that are not ``(N, M)``.
     """
+    check_rng(rng)
     _check_component("risk", risk, RiskMeasure)
     _check_component("config", config, SearchConfig)
     n_samples = config.n_samples
@@ -637,6 +638,7 @@ class StochasticSearch:
         ShapeError
             If ``evaluate`` returns costs that are not ``(N, M)``.
         """
+        check_rng(rng)
         return run_search(
             self.distribution,
             lambda eta: (evaluate(eta), scenario_weights),

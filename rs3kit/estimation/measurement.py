@@ -14,6 +14,7 @@ from rs3kit._validation import (
     check_covariance,
     check_finite,
     check_positive_int,
+    check_rng,
     real_array,
 )
 from rs3kit.exceptions import ShapeError
@@ -104,6 +105,7 @@ class MeasurementModel(ABC):
             ``h(x) + v`` (a perfect sensor, ``R = 0``, leaves ``rng``
             untouched).
         """
+        check_rng(rng)
         state = as_array(x, "x", ndim=1, shape=(self.nx,))
         clean = self.predict(state[None])[0]
         if not self.covariance.any():

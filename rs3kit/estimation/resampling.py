@@ -16,7 +16,7 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rs3kit._validation import as_array, check_no_nan, check_weights
+from rs3kit._validation import as_array, check_no_nan, check_rng, check_weights
 
 __all__ = [
     "RESAMPLERS",
@@ -124,6 +124,7 @@ def systematic_resample(weights: ArrayLike, *, rng: np.random.Generator) -> IntA
     ValueError
         If the weights are negative, not finite or do not sum to 1.
     """
+    check_rng(rng)
     w = _weights(weights)
     size = w.shape[0]
     positions = (rng.random() + np.arange(size)) / size
@@ -152,6 +153,7 @@ def stratified_resample(weights: ArrayLike, *, rng: np.random.Generator) -> IntA
     ValueError
         If the weights are negative, not finite or do not sum to 1.
     """
+    check_rng(rng)
     w = _weights(weights)
     size = w.shape[0]
     positions = (rng.random(size) + np.arange(size)) / size
@@ -180,6 +182,7 @@ def multinomial_resample(weights: ArrayLike, *, rng: np.random.Generator) -> Int
     ValueError
         If the weights are negative, not finite or do not sum to 1.
     """
+    check_rng(rng)
     w = _weights(weights)
     return np.searchsorted(_cumulative(w), rng.random(w.shape[0])).astype(np.int64)
 
@@ -213,6 +216,7 @@ def residual_resample(weights: ArrayLike, *, rng: np.random.Generator) -> IntArr
     filterpy's ``residual_resample`` uses ``w_i - floor(P w_i)`` instead,
     which biases the draw; this function does not follow it.
     """
+    check_rng(rng)
     w = _weights(weights)
     size = w.shape[0]
     scaled = size * w

@@ -14,6 +14,7 @@ from rs3kit._validation import (
     check_finite,
     check_positive_int,
     check_real,
+    check_rng,
     check_shift,
     check_weights,
 )
@@ -236,9 +237,7 @@ class SamplingDistribution(ABC):
             If ``rng`` is not a :class:`numpy.random.Generator`.
         """
         n = check_positive_int(n, "n")
-        if not isinstance(rng, np.random.Generator):
-            message = f"rng must be a numpy.random.Generator, got {type(rng).__name__}"
-            raise TypeError(message)
+        check_rng(rng)
         samples = np.asarray(self._sample(n, rng), dtype=np.float64)
         if samples.shape != (n, self.dim):
             message = (

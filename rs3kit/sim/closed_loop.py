@@ -18,6 +18,7 @@ from rs3kit._validation import (
     check_finite,
     check_noise_model,
     check_positive_int,
+    check_rng,
     check_std,
     real_array,
 )
@@ -266,9 +267,7 @@ def simulate(
     if not isinstance(plant, Dynamics):
         message = f"plant must be a Dynamics model, got {type(plant).__name__}"
         raise TypeError(message)
-    if not isinstance(rng, np.random.Generator):
-        message = f"rng must be a numpy.random.Generator, got {type(rng).__name__}"
-        raise TypeError(message)
+    check_rng(rng)
     if estimator is not None and not isinstance(estimator, Estimator):
         message = f"estimator must be an Estimator, got {type(estimator).__name__}"
         raise TypeError(message)

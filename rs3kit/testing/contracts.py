@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from rs3kit._validation import check_rng
 from rs3kit.risk.base import RiskMeasure
 from rs3kit.sampling.base import SamplingDistribution, TimeIndexedDistribution
 from rs3kit.shape.base import ShapeFunction
@@ -94,6 +95,7 @@ def check_risk_measure(measure: RiskMeasure, *, rng: np.random.Generator) -> Non
     AssertionError
         If a property fails; the message says which.
     """
+    check_rng(rng)
     n, m = 7, 40
     costs = rng.lognormal(size=(n, m))
     weights = rng.dirichlet(np.ones(m))
@@ -184,6 +186,7 @@ def check_shape_function(shape: ShapeFunction, *, rng: np.random.Generator) -> N
     AssertionError
         If a property fails; the message says which.
     """
+    check_rng(rng)
     n = 50
     values = rng.normal(10.0, 3.0, size=n)
     values_copy = values.copy()
@@ -291,6 +294,7 @@ def check_sampling_distribution(
     AssertionError
         If a property fails; the message names the class and says what broke.
     """
+    check_rng(rng)
     d, s = distribution.dim, distribution.n_statistics
     seed = int(rng.integers(2**32))
     samples = distribution.sample(n_samples, rng=np.random.default_rng(seed))

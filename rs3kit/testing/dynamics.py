@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from rs3kit._validation import check_rng
 from rs3kit.dynamics.base import Dynamics
 from rs3kit.dynamics.symbolic import SymbolicDynamics
 from rs3kit.testing.contracts import _rejects, _require
@@ -44,6 +45,7 @@ def check_dynamics(dynamics: Dynamics, *, rng: np.random.Generator) -> None:
     AssertionError
         If a property fails; the message says which.
     """
+    check_rng(rng)
     nx, nu, n_params = dynamics.nx, dynamics.nu, dynamics.n_params
     _require(len(dynamics.state_names) == nx, dynamics, "nx does not match state_names")
     _require(

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
+from rs3kit._validation import check_rng
 from rs3kit.estimation.base import Estimator
 from rs3kit.estimation.belief import Belief
 from rs3kit.testing.contracts import _require
@@ -77,6 +78,7 @@ def check_estimator(
     AssertionError
         Naming the estimator and what broke.
     """
+    check_rng(rng)
     state = np.asarray(x0, dtype=np.float64)
     _require(state.shape == (estimator.nx,), estimator, f"x0 must have shape ({estimator.nx},)")
     seed = int(rng.integers(2**31))

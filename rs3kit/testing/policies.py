@@ -5,6 +5,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from rs3kit._validation import check_rng
 from rs3kit.policies.base import Policy
 from rs3kit.policies.symbolic import SymbolicPolicy
 from rs3kit.testing.contracts import _rejects, _require
@@ -46,6 +47,7 @@ def check_policy(
     AssertionError
         Naming the policy and what broke.
     """
+    check_rng(rng)
     d, t_max = policy.dim, policy.horizon
     shape = policy.parameter_shape
     _require(int(np.prod(shape)) == d, policy, f"dim {d} is not the size of {shape}")
