@@ -59,6 +59,7 @@ sphinx_gallery_conf = {
     "examples_dirs": str(HERE.parent / "tutorials"),
     "gallery_dirs": "tutorials",
     "filename_pattern": r"/\d\d_",
+    "within_subsection_order": "FileNameSortKey",  # 01, 02, ... as numbered
     "download_all_examples": False,
     "remove_config_comments": True,
     "plot_gallery": os.environ.get("RS3KIT_DOCS_NO_TUTORIALS") != "1",

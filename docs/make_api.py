@@ -27,6 +27,7 @@ MODULES = {
     "rs3kit.mpc": "The controller",
     "rs3kit.estimation": "Estimation",
     "rs3kit.sim": "Closed-loop simulation",
+    "rs3kit.envs": "Gymnasium environments",
     "rs3kit.experiments": "The paper's experiments",
     "rs3kit.plotting": "Figures",
     "rs3kit.testing": "Contract checks",

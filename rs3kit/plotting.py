@@ -17,8 +17,59 @@ __all__ = [
     "plot_risk_measures",
     "plot_success",
     "plot_trajectories",
+    "show_figures",
     "wrap_angle",
 ]
+
+
+def show_figures(name: str, *, folder: str | Path = "rs3kit-output/tutorials") -> list[Path]:
+    """Show the open figures in a window, or save them where there is no display.
+
+    The last line of every tutorial: run as a script with an interactive
+    matplotlib backend, the figures open in windows; with a non-interactive
+    one (no display, ``MPLBACKEND=Agg``) they are written to
+    ``folder/NAME-1.png``, ``NAME-2.png``, ... and their paths printed. In the
+    documentation build (sphinx-gallery captures the figures itself) it does
+    nothing.
+
+    Parameters
+    ----------
+    name : str
+        The prefix of the files (the tutorial's name).
+    folder : str or pathlib.Path, default "rs3kit-output/tutorials"
+        Where to save them.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written (empty when shown or in the documentation build).
+    """
+    import sys
+
+    if "sphinx_gallery" in sys.modules:
+        return []
+    import matplotlib
+    import matplotlib.pyplot as plt
+
+    backend = matplotlib.get_backend().lower()
+    if backend not in _NON_INTERACTIVE and not backend.startswith("module://matplotlib_inline"):
+        plt.show()
+        return []
+    target = Path(folder)
+    target.mkdir(parents=True, exist_ok=True)
+    written = []
+    for index, number in enumerate(plt.get_fignums(), start=1):
+        path = target / f"{name}-{index}.png"
+        plt.figure(number).savefig(path, dpi=110)
+        written.append(path)
+    if written:
+        count = f"{len(written)} figure{'s' if len(written) > 1 else ''}"
+        print(f"saved {count} to {target} (no display): {', '.join(p.name for p in written)}")
+    plt.close("all")
+    return written
+
+
+_NON_INTERACTIVE = {"agg", "cairo", "pdf", "pgf", "ps", "svg", "template"}
 
 
 def _pyplot():  # noqa: ANN202 (matplotlib's module)

@@ -23,6 +23,7 @@ MODULES = [
     "rs3kit.scenarios",
     "rs3kit.estimation",
     "rs3kit.sim",
+    "rs3kit.envs",
     "rs3kit.experiments",
     "rs3kit.plotting",
     "rs3kit.demo",

@@ -127,6 +127,19 @@ def _numpy_model_and_policy(stdout: str) -> None:
     assert iterations >= 2
 
 
+def _own_policy_and_gymnasium(stdout: str) -> None:
+    assert "rollout: CompiledRollout" in stdout, "the symbolic policy is not fused"
+    mean, upright, episodes, change = _figures(
+        "rs3kit/Pendulum-v0: mean return {}, {} of {} upright, mean |u_t - u_(t-1)| {}", stdout
+    )
+    _swung_up(-mean, "the squashed plan on rs3kit/Pendulum-v0")
+    assert upright == episodes
+    assert change < 4.0, "the squashed plan chatters between the bounds"
+    (gym_mean,) = _figures("Pendulum-v1: mean return {} over", stdout)
+    # Over its random starts a swing-up scores about -150; not swinging up, below -600.
+    assert gym_mean > -300
+
+
 CHECKS: dict[str, Callable[[str], None]] = {
     "01_quickstart": _quickstart,
     "02_custom_model": _custom_model,
@@ -135,11 +148,12 @@ CHECKS: dict[str, Callable[[str], None]] = {
     "05_policies": _policies,
     "06_paper_table": _paper_table,
     "07_numpy_model_and_policy": _numpy_model_and_policy,
+    "08_own_policy_and_gymnasium": _own_policy_and_gymnasium,
 }
 
 
-def test_the_seven_tutorials_exist() -> None:
-    assert [path.name[:2] for path in TUTORIALS] == ["01", "02", "03", "04", "05", "06", "07"]
+def test_the_eight_tutorials_exist() -> None:
+    assert [path.name[:2] for path in TUTORIALS] == [f"{i:02d}" for i in range(1, 9)]
 
 
 def test_every_tutorial_has_a_check_of_its_figures() -> None:
@@ -165,5 +179,16 @@ def test_tutorial_runs_in_smoke_mode(path: Path, tmp_path: Path) -> None:
     )
     assert done.returncode == 0, done.stderr[-3000:]
     assert done.stdout.strip(), "a tutorial prints what it measured"
-    assert list(tmp_path.iterdir()) == [], "a tutorial writes no files"
+    # Without a display a tutorial saves its figures, and writes nothing else.
+    written = sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*") if p.is_file())
+    pattern = r"saved (\d+) figures? to rs3kit-output/tutorials \(no display\)"
+    saved = re.search(pattern, done.stdout)
+    if saved is None:
+        assert written == [], "a tutorial without figures writes no files"
+    else:
+        expected = [
+            Path("rs3kit-output/tutorials") / f"{path.stem}-{i}.png"
+            for i in range(1, int(saved.group(1)) + 1)
+        ]
+        assert written == sorted(expected)
     CHECKS[path.stem](done.stdout)

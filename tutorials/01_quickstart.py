@@ -77,3 +77,11 @@ bottom.step(time[:-1], episode.controls[:, 0], where="post")
 bottom.set_ylabel("torque")
 bottom.set_xlabel("time [s]")
 figure.tight_layout()
+
+# %%
+# Run as a script (``python tutorials/01_quickstart.py``), the tutorial opens its
+# figures in windows, or saves them to ``rs3kit-output/tutorials/`` where
+# there is no display.
+from rs3kit.plotting import show_figures
+
+show_figures("01_quickstart")

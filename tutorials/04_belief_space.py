@@ -66,3 +66,11 @@ for i, axis in enumerate(axes):
 axes[0].legend(loc="upper right")
 axes[-1].set_xlabel("time [s]")
 figure.tight_layout()
+
+# %%
+# Run as a script (``python tutorials/04_belief_space.py``), the tutorial opens its
+# figures in windows, or saves them to ``rs3kit-output/tutorials/`` where
+# there is no display.
+from rs3kit.plotting import show_figures
+
+show_figures("04_belief_space")

@@ -60,3 +60,11 @@ if torch is not None:
     axis.set_xlabel("time [s]")
     axis.set_ylabel("theta [rad]")
     figure.tight_layout()
+
+# %%
+# Run as a script (``python tutorials/05_policies.py``), the tutorial opens its
+# figures in windows, or saves them to ``rs3kit-output/tutorials/`` where
+# there is no display.
+from rs3kit.plotting import show_figures
+
+show_figures("05_policies")

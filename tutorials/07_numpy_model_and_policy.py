@@ -248,3 +248,11 @@ controls.step(time, episode.controls[:, 1], where="post", label="turn rate [rad/
 controls.set_xlabel("time [s]")
 controls.legend()
 figure.tight_layout()
+
+# %%
+# Run as a script (``python tutorials/07_numpy_model_and_policy.py``), the tutorial opens its
+# figures in windows, or saves them to ``rs3kit-output/tutorials/`` where
+# there is no display.
+from rs3kit.plotting import show_figures
+
+show_figures("07_numpy_model_and_policy")

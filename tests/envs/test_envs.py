@@ -100,14 +100,15 @@ def test_dynamics_env_takes_a_start_sampler_and_checks_its_arguments() -> None:
 def test_a_diverging_state_terminates_the_episode_with_minus_infinity() -> None:
     env = gymnasium.make("rs3kit/Quadcopter-v0", steps=1000, max_episode_steps=1000)
     env.reset(seed=0)
-    for step in range(1000):
+    taken = 0
+    terminated = False
+    while not terminated and taken < 1000:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)  # the overflow itself
             observation, reward, terminated, _, _ = env.step(np.ones(4))
-        if terminated:
-            break
+        taken += 1
     assert terminated, "the spinning quadcopter's rates should overflow"
-    assert step > 10
+    assert taken > 10
     assert reward == -np.inf
     assert not np.isfinite(observation).all()
     with pytest.raises(RuntimeError, match="reset"):
