@@ -12,8 +12,8 @@ On this task the two land close (over the 50 episodes of ``rs3kit reproduce
 table1``: CVaR 196.1 against 190.7, a difference whose 90 % paired-bootstrap
 interval, [-5.7, +15.2], holds zero): the noise is symmetric and both plans
 must swing up the same way. The risk measure matters where a plan can trade
-mean for tail, as in the cliff problem of ``tests/test_risk_sensitivity.py``;
-what lowers the tail here is feedback (tutorial 05).
+mean for tail, as in the cliff problem of ``tests/test_risk_sensitivity.py``
+and ``rs3kit demo`` (``docs/experiments.md`` measures this at 200 episodes).
 """
 
 # %%
