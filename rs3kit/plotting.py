@@ -265,6 +265,7 @@ def plot_belief(
     names: Sequence[str],
     dt: float,
     true_parameters: ArrayLike | None = None,
+    title: str | None = None,
 ) -> Path:
     """Plot an estimator's posterior mean with +-3 sigma bands against the ground truth.
 
@@ -286,6 +287,8 @@ def plot_belief(
         The time step.
     true_parameters : array_like of shape (d - nx,), optional
         The true values of the estimated parameters.
+    title : str, optional
+        The figure's title.
 
     Returns
     -------
@@ -323,6 +326,8 @@ def plot_belief(
         axis.set_ylabel(names[i])
     axes[0].legend(loc="upper right", fontsize="small")
     axes[-1].set_xlabel("time [s]")
+    if title:
+        figure.suptitle(title, fontsize="medium")
     figure.tight_layout()
     target = Path(path)
     figure.savefig(target, dpi=110)

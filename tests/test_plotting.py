@@ -411,3 +411,40 @@ def test_cost_histogram_of_only_diverged_episodes_says_so(tmp_path, saved) -> No
     (axis,) = _only_figure(saved).get_axes()
     assert [text.get_text() for text in axis.texts] == ["no finite episode cost"]
     assert all("inf" in text.get_text() for text in axis.get_legend().get_texts())
+
+
+def test_angles_are_wrapped_for_plotting_with_a_break_at_each_wrap() -> None:
+    from rs3kit.plotting import _wrapped, wrap_angle
+
+    np.testing.assert_allclose(
+        wrap_angle([0.0, np.pi, -np.pi, 2 * np.pi, 3 * np.pi / 2, -0.1]),
+        [0.0, np.pi, np.pi, 0.0, -np.pi / 2, -0.1],
+        atol=1e-12,
+    )
+    time = np.arange(4.0)
+    shown_time, shown = _wrapped(time, np.array([3.0, 3.2, 3.4, 6.3]))
+    # 3.2 wraps to 3.2 - 2 pi: the line breaks there instead of crossing the plot.
+    assert np.isnan(shown[1])
+    assert np.isnan(shown_time[1])
+    assert np.nanmax(np.abs(shown)) <= np.pi
+
+
+def test_success_figure_and_the_upright_test(tmp_path) -> None:
+    from rs3kit.plotting import plot_success
+    from rs3kit.sim import Trajectory, ends_upright
+
+    def episode(final: float) -> Trajectory:
+        theta = np.concatenate([np.linspace(np.pi, final, 16), np.full(15, final)])
+        states = np.column_stack([theta, np.zeros(31)])
+        return Trajectory(states, np.zeros((30, 1)), np.zeros(30), 0.0, 0.0, np.zeros(30))
+
+    up, near, down = episode(2 * np.pi), episode(0.3), episode(np.pi / 2)
+    assert ends_upright(up, 0)
+    assert ends_upright(near, 0, hold=0)
+    assert not ends_upright(near, 0, tolerance=0.2, hold=0)
+    assert not ends_upright(down, 0)
+    for count in (3, 45):  # a long run drops the per-episode labels
+        path = plot_success(
+            [up, near, down] * (count // 3), tmp_path / f"s{count}.png", angle=0, dt=0.05, title="t"
+        )
+        assert path.stat().st_size > 5000

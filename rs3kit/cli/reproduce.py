@@ -15,6 +15,7 @@ from rs3kit.cli._common import (
     address,
     claim,
     listing,
+    plural,
     positive_int,
     prepare,
     seed,
@@ -200,11 +201,13 @@ def _belief(args: argparse.Namespace) -> int:
                 names=[*model.state_names, *estimated],
                 dt=model.dt,
                 true_parameters=[setup.true_parameters[n] for n in estimated],
+                title=f"{name}, {label} estimation: the belief of episode 0",
             )
         write_runs(runs, folder / "results.json")
     shown = listing([f"{root / name}" for name in names], limit=2)
     print(
-        f"wrote {shown}: results.json, {episodes} episodes with and without estimation, "
+        f"wrote {shown}: results.json, {plural(episodes, 'episode')} with and without "
+        "estimation, "
         "figures trajectories_*.png, belief_*.png"
     )
     return 0

@@ -283,7 +283,8 @@ def write_report(directory: str | Path) -> Path:
         lines.append("")
     for (system, noise, method), values in sorted(costs.items()):
         name = f"costs_{system}_{noise}_{method.replace(' ', '-')}.png"
-        plot_cost_histogram(values, folder / name)
+        title = f"{method} on the {system}, noise s = {noise:g}: {len(values)} episodes"
+        plot_cost_histogram(values, folder / name, title=title)
         lines.append(f"![{system} s={noise} {method}]({name})")
     (folder / "report.json").write_text(json.dumps([asdict(r) for r in rows], indent=1))
     if differences:
