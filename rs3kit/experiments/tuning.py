@@ -666,14 +666,27 @@ def _budget_curve(optuna_study: Any, plt: Any) -> Any:
         if budget:
             axes.axvline(budget, color="C3", linestyle="--", label=f"budget {budget:g} ms")
         low = float(values.min())
+        top = float(np.percentile(points[:, 1], 75)) if len(points) > 3 else float(values.max())
         paper = PAPER_TABLE1.get(attributes.get("system"), {}).get("RS3", {})
         if attributes.get("noise") in paper:
             cvar = paper[attributes["noise"]][2]
-            low = min(low, cvar)
+            low, top = min(low, cvar), max(top, cvar)
             axes.axhline(cvar, color="C2", linestyle=":", label=f"paper's RS3 CVaR {cvar}")
         axes.set_xscale("log")
-        top = float(np.percentile(points[:, 1], 75)) if len(points) > 3 else float(values.max())
-        axes.set_ylim(low - 0.03 * abs(low), max(top, float(values.max())) * 1.03)
+        # Zoom on the best trials (where the curve ends); the worst lie above.
+        span = max(top - low, 1e-3 * max(abs(low), 1.0))
+        axes.set_ylim(low - 0.15 * span, top + 0.3 * span)
+        above = int((points[:, 1] > top + 0.3 * span).sum())
+        if above:
+            axes.text(
+                0.02,
+                0.97,
+                f"{above} trials above the plot",
+                transform=axes.transAxes,
+                va="top",
+                fontsize=8,
+                color="0.4",
+            )
         axes.set_xlabel("warm step (ms, one thread)")
         axes.set_ylabel("CVaR(0.9) on the tuning seeds")
         axes.set_title(f"{optuna_study.study_name}: budget curve")
