@@ -363,30 +363,30 @@ def plot_cost_histogram(
     plt = _pyplot()
     values = as_array(costs, "costs", ndim=1)
     finite = values[np.isfinite(values)]
-    figure, axis = plt.subplots(figsize=(6, 3.5))
+    figure, axis = plt.subplots(figsize=(7.5, 3.5))
     if finite.size:
         bins = min(30, max(5, finite.size // 2))
         axis.hist(finite, bins=bins, density=True, color="C0", alpha=0.5)
     else:  # every episode diverged: nothing to bin, the legend says why
         axis.text(0.5, 0.5, "no finite episode cost", ha="center", transform=axis.transAxes)
-    if finite.size > 1 and np.ptp(finite) > 0:
+    if finite.size >= 20 and np.ptp(finite) > 0:  # a density estimate of a few means little
         grid = np.linspace(finite.min(), finite.max(), 200)
         axis.plot(grid, gaussian_kde(finite)(grid), color="C0")
     row = values[None, :]
-    for label, value, colour in (
-        ("mean", float(values.mean()), "k"),
-        (f"VaR {gamma}", float(VaR(gamma)(row)[0]), "C1"),
-        (f"CVaR {gamma}", float(CVaR(gamma)(row)[0]), "C3"),
+    for label, value, colour, style in (
+        ("mean", float(values.mean()), "k", "--"),
+        (f"VaR {gamma}", float(VaR(gamma)(row)[0]), "C1", ":"),
+        (f"CVaR {gamma}", float(CVaR(gamma)(row)[0]), "C3", "--"),
     ):
         if np.isfinite(value):
-            axis.axvline(value, color=colour, ls="--", label=f"{label} = {value:.1f}")
+            axis.axvline(value, color=colour, ls=style, lw=1.6, label=f"{label} = {value:.1f}")
         else:
-            axis.plot([], [], color=colour, ls="--", label=f"{label} = {value}")
+            axis.plot([], [], color=colour, ls=style, label=f"{label} = {value}")
     axis.set_xlabel("episode cost")
     axis.set_ylabel("density")
     if title:
         axis.set_title(title, fontsize="medium")
-    axis.legend(loc="best", fontsize="small", framealpha=0.8)
+    axis.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small")
     figure.tight_layout()
     target = Path(path)
     figure.savefig(target, dpi=110)

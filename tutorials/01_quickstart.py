@@ -55,11 +55,13 @@ for name, evaluation in results.items():
     axis.axvline(evaluation.cvar, ls="--", color=axis.patches[-1].get_facecolor(), alpha=1.0)
 axis.set_xlabel("episode cost")
 axis.set_ylabel("episodes")
+axis.set_title(f"Pendulum, N(0, 2^2) control noise: {EPISODES} episodes per controller")
 axis.legend()
 figure.tight_layout()
 
 # %%
-# One episode in detail: the angle and the applied (noisy, clipped) torque.
+# One episode in detail: the angle and the applied torque (the noise is
+# added to the bounded plan, so it may pass the bound of 10).
 from rs3kit.experiments import make_controller, run_episode
 
 episode = run_episode(setup, make_controller(setup), seed=1000)
@@ -74,8 +76,9 @@ figure, (top, bottom) = plt.subplots(2, 1, sharex=True, figsize=(6, 4))
 top.plot(time, episode.states[:, 0])
 top.set_ylabel("theta [rad]")
 bottom.step(time[:-1], episode.controls[:, 0], where="post")
-bottom.set_ylabel("torque")
+bottom.set_ylabel("applied torque")
 bottom.set_xlabel("time [s]")
+top.set_title("RS3 CVaR(0.9) on the pendulum, N(0, 2^2) control noise: episode 1000")
 figure.tight_layout()
 
 # %%

@@ -104,19 +104,28 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 1
 
 
+def _subcommand(parser: argparse.ArgumentParser, name: str) -> argparse.ArgumentParser:
+    """The parser of one subcommand (``rs3kit reproduce``)."""
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            return action.choices[name]
+    return parser
+
+
 def _dispatch(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     """Run the chosen command; return its exit status."""
     if args.command == "run":
         return run.run(args)
+    command = _subcommand(parser, args.command)  # its errors point to its own --help
     if args.command == "reproduce":
-        reproduce.check(parser, args)
+        reproduce.check(command, args)
         if args.experiment != "belief":
             args.settings = args.settings or DEFAULT_SETTINGS
         return reproduce.reproduce(args)
     if args.command == "report":
         return reproduce.report(args)
     if args.command == "tune":
-        return tune.tune(parser, args)
+        return tune.tune(command, args)
     return _demo(args)
 
 

@@ -36,9 +36,19 @@ class UsageError(Exception):
     """A command's arguments cannot be run as given (exit status 2)."""
 
 
+def _parse(kind: type, text: str) -> float:
+    """``int(text)`` or ``float(text)``, with argparse's one-line error."""
+    try:
+        return kind(text)
+    except ValueError:
+        noun = "an integer" if kind is int else "a number"
+        message = f"must be {noun}, got {text!r}"
+        raise argparse.ArgumentTypeError(message) from None
+
+
 def positive_int(text: str) -> int:
     """An integer ``>= 1``."""
-    value = int(text)
+    value = int(_parse(int, text))
     if value < 1:
         message = f"must be a positive integer, got {text}"
         raise argparse.ArgumentTypeError(message)
@@ -47,7 +57,7 @@ def positive_int(text: str) -> int:
 
 def non_negative(text: str) -> float:
     """A finite number ``>= 0``."""
-    value = float(text)
+    value = _parse(float, text)
     if not (math.isfinite(value) and value >= 0):
         message = f"must be a finite non-negative number, got {text}"
         raise argparse.ArgumentTypeError(message)
@@ -65,7 +75,7 @@ def positive_float(text: str) -> float:
 
 def level(text: str) -> float:
     """A risk level in ``[0, 1)``."""
-    value = float(text)
+    value = _parse(float, text)
     if not (math.isfinite(value) and 0.0 <= value < 1.0):
         message = f"must be a risk level in [0, 1), got {text}"
         raise argparse.ArgumentTypeError(message)
@@ -74,7 +84,7 @@ def level(text: str) -> float:
 
 def seed(text: str) -> int:
     """A seed: an integer ``>= 0``."""
-    value = int(text)
+    value = int(_parse(int, text))
     if value < 0:
         message = f"must be a non-negative integer, got {text}"
         raise argparse.ArgumentTypeError(message)

@@ -357,7 +357,11 @@ def report(args: argparse.Namespace) -> int:
     if not directory.is_dir() or (directory / "done").is_dir():
         print(f"wrote {write_report(directory)}")
         return 0
-    sweeps = sorted(path.parent for path in directory.rglob("done") if path.is_dir())
+    sweeps = sorted(
+        path.parent
+        for path in directory.rglob("done")
+        if path.is_dir() and any(path.glob("*.json"))
+    )
     if not sweeps:
         message = (
             f"{directory} holds no stored results (done/*.json), in it or under it "

@@ -146,7 +146,10 @@ def run_config(args: argparse.Namespace) -> RunConfig:
                 "(edit the file instead)"
             )
             raise UsageError(message)
-        config = load_run_config(args.config)
+        try:
+            config = load_run_config(args.config)
+        except ValueError as error:
+            raise UsageError(str(error)) from error
     else:
         settings = args.settings or DEFAULT_SETTINGS
         setup = load_settings(settings).setup(
@@ -260,9 +263,10 @@ def run(args: argparse.Namespace) -> int:
         "seeds": evaluation.seeds.tolist(),
         "costs": evaluation.costs.tolist(),
         "mean": evaluation.mean,
-        "var": evaluation.var,
-        "cvar": evaluation.cvar,
+        "VaR": evaluation.var,
+        "CVaR": evaluation.cvar,
         "upright": int(upright),
+        "upright_means": "|theta| < 0.5 rad over the last 10 steps (rs3kit.sim.ends_upright)",
         "wall_time_s": wall,
         "ms_per_step": per_step_ms,
         "settings": config.settings,
@@ -295,7 +299,7 @@ def _figures(config: RunConfig, trajectories: list, costs: object, out: Path) ->
         trajectories,
         out / "trajectories.png",
         state_names=model.state_names,
-        control_names=model.control_names,
+        control_names=[f"{name} (applied)" for name in model.control_names],
         dt=model.dt,
         angles=setup.angles,
         title=f"{title}: {plural(len(trajectories), 'episode')}",

@@ -164,7 +164,15 @@ def run_config_toml(config: RunConfig) -> str:
     header = (
         f"rs3kit run configuration (rs3kit {__version__}).\n"
         "`rs3kit run --config FILE` repeats this run bit for bit; edit any value to change it.\n"
-        "Episode e uses seed `seed + e`; the controller settings are those of [controller]."
+        "[run]: episode e uses seed `seed + e`; risk: cvar (RS3), mean (MPPI) or worst.\n"
+        "[task]: noise is the std of the control noise; noise_model says where it enters:\n"
+        "  clip(u + w) (clipped) or clip(u) + w (unclipped). gamma is the risk level.\n"
+        "[controller]: horizon T, n_samples N, n_scenarios M, n_iterations K per step\n"
+        "  (first_iterations in an episode's first); sampling draws the plans from a\n"
+        "  truncated Gaussian inside the bounds or a Gaussian clipped to them, with\n"
+        "  sampling_variance (gain_variance: the feedback gains'); kappa is the inverse\n"
+        "  temperature of the exponential weights; polyak_from the averaged fraction of K.\n"
+        "The docs: rs3kit.experiments.RunConfig, rs3kit.mpc.RS3Config."
     )
     return toml_text(document, header=header)
 

@@ -61,7 +61,7 @@ def test_overrides_replace_only_what_is_given() -> None:
 @pytest.mark.parametrize(
     ("edit", "match"),
     [
-        (("[run]", "[runs]"), "unknown tables \\['runs'\\]"),
+        (("\n[run]\n", "\n[runs]\n"), "unknown tables \\['runs'\\]"),
         (("n_samples = ", "n_sample = "), "\\[controller\\] has unknown keys \\['n_sample'\\]"),
         (("episodes = 10\n", ""), "\\[run\\] lacks \\['episodes'\\]"),
         (('risk = "cvar"', 'risk = "median"'), "risk must be one of"),
@@ -69,7 +69,7 @@ def test_overrides_replace_only_what_is_given() -> None:
         (("gamma = 0.9", "gamma = 1.5"), "gamma"),
         (('system = "pendulum"', 'system = "acrobot"'), "system must be one of"),
         (("seed = 1000", "seed = -1"), "seed"),
-        (("[task]", "[task"), "is not valid TOML"),
+        (("\n[task]\n", "\n[task\n"), "is not valid TOML"),
     ],
 )
 def test_bad_files_name_the_table_and_key(edit, match) -> None:
