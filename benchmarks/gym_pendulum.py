@@ -80,6 +80,8 @@ def pytorch_mppi_returns(
 def main() -> None:
     """Print each controller's mean return, step time and paired difference to rs3kit's."""
     episodes = int(sys.argv[1]) if len(sys.argv) > 1 else 20
+    if episodes < 2:
+        sys.exit("give at least 2 episodes (the standard errors need them)")
     print(f"Pendulum-v1, {episodes} episodes of 200 steps, seeds 0-{episodes - 1}")
     print(
         f"{'controller':<46}{'mean return':>12}{'s.e.':>7}{'ms/step':>9}"
@@ -88,9 +90,10 @@ def main() -> None:
     rs3 = run_pendulum_v1(episodes=episodes, seed=0)
 
     def show(name: str, returns: np.ndarray, ms: float) -> None:
-        error = returns.std(ddof=1) / np.sqrt(returns.size)
+        spread = returns.std(ddof=1) if returns.size > 1 else np.nan
+        error = spread / np.sqrt(returns.size)
         difference = rs3.returns - returns
-        paired = difference.std(ddof=1) / np.sqrt(returns.size)
+        paired = difference.std(ddof=1) / np.sqrt(returns.size) if returns.size > 1 else np.nan
         shown = f"{difference.mean():+.1f} ({paired:.1f})" if difference.any() else "-"
         print(f"{name:<46}{returns.mean():12.1f}{error:7.1f}{ms:9.2f}{shown:>32}")
 

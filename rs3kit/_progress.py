@@ -12,13 +12,10 @@ from __future__ import annotations
 
 import sys
 import time
-from collections.abc import Iterable, Iterator
 from types import TracebackType
-from typing import IO, Any, TypeVar
+from typing import IO, Any
 
-__all__ = ["Progress", "track"]
-
-T = TypeVar("T")
+__all__ = ["Progress"]
 
 
 def _duration(seconds: float) -> str:
@@ -147,37 +144,3 @@ class Progress:
         elif self._shown != self.done:
             self._line(time.monotonic())
         self.enabled = False
-
-
-def track(
-    items: Iterable[T],
-    total: int,
-    desc: str,
-    *,
-    enabled: bool = True,
-    stream: IO[str] | None = None,
-) -> Iterator[T]:
-    """Iterate over ``items`` while counting them in a :class:`Progress`.
-
-    Parameters
-    ----------
-    items : iterable
-        The items.
-    total : int
-        How many there are.
-    desc : str
-        What is counted.
-    enabled : bool, default True
-        ``False`` shows nothing.
-    stream : file, optional
-        Where to write (stderr by default).
-
-    Yields
-    ------
-    object
-        The items, in order.
-    """
-    with Progress(total, desc, enabled=enabled, stream=stream) as progress:
-        for item in items:
-            yield item
-            progress.update()

@@ -9,10 +9,16 @@ written with ``repr`` so they read back bit for bit.
 from __future__ import annotations
 
 import math
+import numbers
 import re
 from collections.abc import Mapping, Sequence
 
+import numpy as np
+
 __all__ = ["toml_key", "toml_text", "toml_value"]
+
+# Characters a TOML basic string writes escaped.
+_ESCAPES = {"\\": "\\\\", '"': '\\"', "\n": "\\n", "\t": "\\t", "\r": "\\r"}
 
 
 def toml_value(value: object) -> str:
@@ -20,7 +26,7 @@ def toml_value(value: object) -> str:
 
     Parameters
     ----------
-    value : str, bool, int, float or a sequence of them
+    value : str, bool, int, float (numpy scalars and arrays too) or a sequence of them
         The value.
 
     Returns
@@ -33,19 +39,25 @@ def toml_value(value: object) -> str:
     TypeError
         For anything else (``None`` included: TOML has no null).
     """
-    if isinstance(value, bool):
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    if isinstance(value, (bool, np.bool_)):
         return "true" if value else "false"
-    if isinstance(value, int):
-        return str(value)
-    if isinstance(value, float):
+    if isinstance(value, numbers.Integral):
+        return str(int(value))
+    if isinstance(value, numbers.Real):
+        value = float(value)  # numpy floats print as np.float64(...) otherwise
         if math.isnan(value):
             return "nan"
         if math.isinf(value):
             return "inf" if value > 0 else "-inf"
         return repr(value)
     if isinstance(value, str):
-        text = value.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n")
-        return f'"{text}"'
+        return (
+            '"'
+            + "".join(_ESCAPES.get(c, c if c.isprintable() else f"\\u{ord(c):04x}") for c in value)
+            + '"'
+        )
     if isinstance(value, Sequence):
         return "[" + ", ".join(toml_value(item) for item in value) + "]"
     message = f"cannot write {type(value).__name__} {value!r} as TOML"

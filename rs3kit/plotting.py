@@ -52,7 +52,7 @@ def show_figures(name: str, *, folder: str | Path = "rs3kit-output/tutorials") -
     import matplotlib.pyplot as plt
 
     backend = matplotlib.get_backend().lower()
-    if backend not in _NON_INTERACTIVE and not backend.startswith("module://matplotlib_inline"):
+    if backend not in _NON_INTERACTIVE:  # a window, or a notebook's inline figures
         plt.show()
         return []
     target = Path(folder)
@@ -189,8 +189,9 @@ def plot_success(
 
     One row per episode, time along the row, the colour the distance from
     upright ``|wrap(theta)|`` (dark near the goal, light hanging down); the
-    rows are labelled with the episode number and a tick (upright over its
-    last ``hold`` steps, within ``tolerance``) or a cross.
+    rows are labelled with the episode number and ``ok`` (its last ``hold``
+    states within ``tolerance`` of upright, :func:`~rs3kit.sim.ends_upright`)
+    or ``FAIL``.
 
     Parameters
     ----------
@@ -206,7 +207,8 @@ def plot_success(
         Upright means ``|wrap(theta)| < tolerance`` (radians; see
         :func:`~rs3kit.sim.ends_upright`).
     hold : int, default 10
-        Steps at the end of an episode that must all be upright.
+        States at the end of an episode that must all be upright (at most
+        the episode's).
     title : str, optional
         The figure's title (the count of upright episodes is added).
 
@@ -217,6 +219,9 @@ def plot_success(
     """
     from rs3kit.sim import ends_upright
 
+    if len(trajectories) == 0:
+        message = "trajectories is empty: there is no episode to plot"
+        raise ValueError(message)
     plt = _pyplot()
     rows = [np.abs(wrap_angle(t.states[:, angle])) for t in trajectories]
     length = max(row.shape[0] for row in rows)
@@ -248,7 +253,7 @@ def plot_success(
     bar.set_label("|theta| (wrapped)")
     count = (
         f"{sum(upright)} of {len(upright)} episodes upright at the end "
-        f"(|theta| < {tolerance:g} rad over the last {hold} steps)"
+        f"(|theta| < {tolerance:g} rad in the last {hold} states)"
     )
     axis.set_title(f"{title}\n{count}" if title else count, fontsize="medium")
     figure.tight_layout()

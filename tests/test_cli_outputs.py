@@ -121,3 +121,42 @@ def test_progress_is_a_line_when_the_output_is_piped(tmp_path) -> None:
     assert "left" in lines[0]
     assert lines[-1].startswith("episodes: 2/2 done, ")
     assert "\r" not in done.stderr  # no bar drawn into the pipe
+
+
+def test_files_rs3kit_did_not_write_are_never_replaced(tmp_path, capsys) -> None:
+    mine = tmp_path / "project"
+    mine.mkdir()
+    (mine / "config.toml").write_text("my own settings")
+    for extra in ([], ["--overwrite"]):
+        line = _one_line_error(capsys, _exit_code(["run", *TINY, "--out", str(mine), *extra]), 2)
+        assert "did not write" in line
+    assert (mine / "config.toml").read_text() == "my own settings"
+
+
+def test_a_sweep_resumes_only_under_the_same_settings(tmp_path, capsys, monkeypatch) -> None:
+    from rs3kit.cli import reproduce
+
+    calls = []
+
+    def no_sweep(*args, **kwargs):  # the folder checks come first: stop there
+        calls.append(args)
+        raise SystemExit(0)
+
+    monkeypatch.setattr("rs3kit.experiments.sweep.run_sweep", no_sweep)
+    folder = tmp_path / "table1" / "hand-clipped"
+    folder.mkdir(parents=True)
+    (folder / "config.json").write_text(
+        json.dumps({"sweep": "table1", "settings_sha256": "0" * 64, "noise_model": "clipped"})
+    )
+    argv = ["reproduce", "table1", "--episodes", "1", "--settings", "hand"]
+    argv += ["--noise-model", "clipped", "--out", str(tmp_path)]
+    line = _one_line_error(capsys, _exit_code(argv), 2)
+    assert "holds the episodes of another sweep (its settings_sha256 differs" in line
+    assert not calls
+    assert reproduce._STORE_PARTS  # the store's own parts are known
+    assert _exit_code([*argv, "--overwrite"]) == 0  # afresh: reaches the sweep
+    assert calls
+    assert (
+        not (folder / "config.json").exists()
+        or json.loads((folder / "config.json").read_text())["settings_sha256"] != "0" * 64
+    )

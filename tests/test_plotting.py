@@ -440,8 +440,8 @@ def test_success_figure_and_the_upright_test(tmp_path) -> None:
 
     up, near, down = episode(2 * np.pi), episode(0.3), episode(np.pi / 2)
     assert ends_upright(up, 0)
-    assert ends_upright(near, 0, hold=0)
-    assert not ends_upright(near, 0, tolerance=0.2, hold=0)
+    assert ends_upright(near, 0, hold=1)
+    assert not ends_upright(near, 0, tolerance=0.2, hold=1)
     assert not ends_upright(down, 0)
     for count in (3, 45):  # a long run drops the per-episode labels
         path = plot_success(

@@ -2,7 +2,7 @@
 
 import io
 
-from rs3kit._progress import Progress, track
+from rs3kit._progress import Progress
 
 
 class Terminal(io.StringIO):
@@ -24,8 +24,6 @@ def test_lines_in_a_pipe_first_then_every_interval_then_the_end() -> None:
 
 def test_a_zero_interval_writes_every_update_and_no_duplicate_at_the_end() -> None:
     stream = io.StringIO()
-    assert list(track(range(3), 3, "steps", stream=stream)) == [0, 1, 2]
-    stream = io.StringIO()
     with Progress(3, "steps", stream=stream, interval=0.0) as progress:
         for _ in range(3):
             progress.update()
@@ -44,5 +42,17 @@ def test_a_terminal_gets_a_bar_and_disabled_progress_writes_nothing() -> None:
     assert "\r" in terminal.getvalue()
     assert "2/2" in terminal.getvalue()
     quiet = io.StringIO()
-    assert list(track([1, 2], 2, "episodes", enabled=False, stream=quiet)) == [1, 2]
+    with Progress(2, "episodes", enabled=False, stream=quiet) as progress:
+        progress.update()
     assert quiet.getvalue() == ""
+
+
+def test_a_failing_loop_writes_its_last_line_before_the_error_leaves() -> None:
+    stream = io.StringIO()
+    try:
+        with Progress(3, "episodes", stream=stream, interval=3600.0) as progress:
+            progress.update()
+            raise RuntimeError("episode 2 failed")
+    except RuntimeError:
+        written_at_the_error = stream.getvalue()
+    assert written_at_the_error.splitlines()[-1].startswith("episodes: 1/3 done")

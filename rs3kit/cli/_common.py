@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import math
 import re
-import shutil
 import tempfile
 from collections.abc import Iterable
 from pathlib import Path
@@ -168,31 +167,49 @@ def prepare(out: Path) -> None:
         raise OSError(message) from error
 
 
+#: The file that marks a folder as written by an rs3kit command (it holds the command).
+MARKER = ".rs3kit-output"
+
+
 def claim(out: Path, patterns: Iterable[str], *, what: str, overwrite: bool) -> None:
     """Make ``out`` ready for a command's files: refuse or clear an earlier output.
+
+    A folder the command wrote before holds the marker file :data:`MARKER`
+    naming the command; only then are its files (those matching
+    ``patterns``) an earlier output, which ``overwrite`` removes. Files that
+    match without the marker are someone else's: they are never removed.
 
     Parameters
     ----------
     out : pathlib.Path
         The output folder (created if missing).
     patterns : iterable of str
-        Glob patterns of the files and folders the command writes there.
+        Glob patterns of the files the command writes there.
     what : str
-        The command, for the message (``"rs3kit run"``).
+        The command, for the message and the marker (``"rs3kit run"``).
     overwrite : bool
         Remove an earlier output's files (only those) instead of refusing.
 
     Raises
     ------
     UsageError
-        If ``out`` holds an earlier output and ``overwrite`` is false.
+        If ``out`` holds an earlier output and ``overwrite`` is false, or
+        files the command would replace that it did not write.
     OSError
         If the folder cannot be written to.
     """
-    earlier = sorted({path for pattern in patterns for path in out.glob(pattern)})
+    earlier = sorted({path for pattern in patterns for path in out.glob(pattern) if path.is_file()})
+    marker = out / MARKER
+    ours = marker.is_file() and marker.read_text().strip() == what
+    names = ", ".join(sorted({path.name for path in earlier})[:3])
+    more = ", ..." if len(earlier) > 3 else ""
+    if earlier and not ours:
+        message = (
+            f"{out} holds files that {what} would replace ({names}{more}) but did not write; "
+            "move them or choose another --out"
+        )
+        raise UsageError(message)
     if earlier and not overwrite:
-        names = ", ".join(sorted({path.name for path in earlier})[:3])
-        more = ", ..." if len(earlier) > 3 else ""
         message = (
             f"{out} holds an earlier output of {what} ({len(earlier)} files: {names}{more}); "
             "pass --overwrite to replace it or choose another --out"
@@ -200,10 +217,8 @@ def claim(out: Path, patterns: Iterable[str], *, what: str, overwrite: bool) -> 
         raise UsageError(message)
     prepare(out)
     for path in earlier:
-        if path.is_dir():
-            shutil.rmtree(path)
-        else:
-            path.unlink()
+        path.unlink()
+    marker.write_text(what + "\n")
 
 
 def plural(count: int, word: str) -> str:

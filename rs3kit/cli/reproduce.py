@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import math
 import shutil
@@ -225,6 +226,7 @@ def _sweep(args: argparse.Namespace) -> int:
         Table1Row,
         format_table1,
         load_settings,
+        settings_toml,
     )
     from rs3kit.experiments.report import risk_differences, summarise, write_report
     from rs3kit.experiments.sweep import ResultStore, dask_executor, run_sweep, table1_tasks
@@ -237,7 +239,15 @@ def _sweep(args: argparse.Namespace) -> int:
     noise_model = args.noise_model or settings.noise_model
     folder = args.out / args.experiment / f"{Path(args.settings).stem}-{noise_model}"
     prepare(args.out)
-    _claim_store(folder, args.overwrite)
+    config = {
+        "sweep": args.experiment,
+        "episodes": episodes,
+        "seed": first,
+        "settings": str(args.settings),
+        "settings_sha256": hashlib.sha256(settings_toml(settings).encode()).hexdigest(),
+        "noise_model": noise_model,
+    }
+    _claim_store(folder, config, args.overwrite)
     cells = [("pendulum", 3.0), ("cartpole", 2.0)] if risk else SETTINGS
     tasks = table1_tasks(
         episodes,
@@ -247,16 +257,7 @@ def _sweep(args: argparse.Namespace) -> int:
         settings=args.settings,
         noise_model=noise_model,
     )
-    store = ResultStore(
-        folder,
-        {
-            "sweep": args.experiment,
-            "episodes": episodes,
-            "seed": first,
-            "settings": str(args.settings),
-            "noise_model": noise_model,
-        },
-    )
+    store = ResultStore(folder, config)
     start = time.perf_counter()
     where = (
         dask_executor(workers=args.workers, scheduler=args.scheduler)
@@ -308,24 +309,48 @@ def _sweep(args: argparse.Namespace) -> int:
     return 0 if summary.failed == 0 else 1
 
 
-def _claim_store(folder: Path, overwrite: bool) -> None:
-    """Resume a sweep's store, clear it with ``overwrite``, refuse another output there."""
+def _claim_store(folder: Path, config: dict[str, object], overwrite: bool) -> None:
+    """Resume a sweep's own store; refuse another sweep's or other files unless ``overwrite``.
+
+    A store resumes only under the same sweep, settings (their content, not
+    only their name) and noise model; ``overwrite`` removes the store and its
+    reports (and nothing else) to start afresh.
+    """
     if not folder.is_dir():
         return
-    foreign = [
-        path.name
-        for path in folder.iterdir()
-        if path.name not in (*_STORE_PARTS, "report.md", "report.json", "risk.json", "table1.json")
-        and not path.name.startswith(("costs_", "."))
-    ]
+    known = (*_STORE_PARTS, "report.md", "report.json", "risk.json", "table1.json")
+    ours = [p for p in folder.iterdir() if p.name in known or p.name.startswith("costs_")]
+    foreign = [p.name for p in folder.iterdir() if p not in ours and not p.name.startswith(".")]
     if foreign and not overwrite:
         message = (
             f"{folder} holds files that are not a sweep's ({', '.join(sorted(foreign)[:3])}); "
-            "pass --overwrite to replace them or choose another --out"
+            "pass --overwrite to replace the sweep there or choose another --out"
         )
         raise UsageError(message)
+    stored = folder / "config.json"
+    if stored.is_file() and not overwrite:
+        try:
+            before = json.loads(stored.read_text())
+        except (OSError, json.JSONDecodeError):
+            before = {}
+        if not isinstance(before, dict):
+            before = {}
+        keys = ("sweep", "settings_sha256", "noise_model")
+        changed = [k for k in keys if before.get(k) != config.get(k)]
+        if changed:
+            differs = ", ".join(changed)
+            message = (
+                f"{folder} holds the episodes of another sweep (its {differs} differs: other "
+                "settings, or a store of an older rs3kit); pass --overwrite to start afresh or "
+                "choose another --out"
+            )
+            raise UsageError(message)
     if overwrite:
-        shutil.rmtree(folder)
+        for path in ours:
+            if path.is_dir():
+                shutil.rmtree(path)
+            else:
+                path.unlink()
 
 
 def _with_interval(value: float, interval: tuple[float, float]) -> str:

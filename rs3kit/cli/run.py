@@ -241,8 +241,8 @@ def run(args: argparse.Namespace) -> int:
     wall = time.perf_counter() - start
     steps = sum(t.solve_times.size for t in trajectories)
     per_step_ms = 1e3 * float(sum(t.solve_times.sum() for t in trajectories) / steps)
-    angle = setup.angles[0]
-    upright = sum(ends_upright(t, angle) for t in trajectories)
+    angle, hold = setup.angles[0], min(10, setup.steps + 1)
+    upright = sum(ends_upright(t, angle, hold=hold) for t in trajectories)
     gamma = f"{setup.gamma:g}"
     print(
         f"{'mean':>10}{'VaR ' + gamma:>10}{'CVaR ' + gamma:>10}{'upright':>9}"
@@ -266,7 +266,7 @@ def run(args: argparse.Namespace) -> int:
         "VaR": evaluation.var,
         "CVaR": evaluation.cvar,
         "upright": int(upright),
-        "upright_means": "|theta| < 0.5 rad over the last 10 steps (rs3kit.sim.ends_upright)",
+        "upright_means": f"|theta| < 0.5 rad in the last {hold} states (rs3kit.sim.ends_upright)",
         "wall_time_s": wall,
         "ms_per_step": per_step_ms,
         "settings": config.settings,
@@ -307,5 +307,12 @@ def _figures(config: RunConfig, trajectories: list, costs: object, out: Path) ->
     plot_cost_histogram(
         costs, out / "costs.png", gamma=setup.gamma, title=f"episode costs\n{title}"
     )
-    plot_success(trajectories, out / "success.png", angle=setup.angles[0], dt=model.dt, title=title)
+    plot_success(
+        trajectories,
+        out / "success.png",
+        angle=setup.angles[0],
+        dt=model.dt,
+        hold=min(10, setup.steps + 1),
+        title=title,
+    )
     return ["trajectories.png", "costs.png", "success.png"]

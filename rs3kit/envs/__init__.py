@@ -21,7 +21,7 @@ Examples
 >>> import rs3kit.envs
 >>> env = gymnasium.make("rs3kit/Pendulum-v0", control_noise=1.0)
 >>> observation, _ = env.reset(seed=0)
->>> env.spec.max_episode_steps
+>>> env.unwrapped.steps  # truncated after these, the terminal cost paid on the last
 100
 """
 

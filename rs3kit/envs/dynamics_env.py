@@ -39,9 +39,12 @@ class DynamicsEnv(gymnasium.Env):
     and returns the reward ``-l(x, u_applied)``; the step that ends the
     episode (``steps`` of them: ``truncated``) also subtracts the terminal
     cost ``g(x_K)``. So an episode's rewards sum to minus the cost that
-    :func:`~rs3kit.sim.simulate` reports for the same noise, and
-    ``reset(seed=s)`` draws the same noise as ``simulate(rng=np.random.default_rng(s))``
-    (gymnasium seeds a PCG64 generator from ``SeedSequence(s)``, as numpy does).
+    :func:`~rs3kit.sim.simulate` reports for the same noise. With a fixed
+    start, ``reset(seed=s)`` draws the same noise as
+    ``simulate(rng=np.random.default_rng(s))`` (gymnasium seeds a PCG64
+    generator from ``SeedSequence(s)``, as numpy does); a drawn start takes
+    its draws from the same generator first. ``rs3kit run`` draws its plant
+    noise from another stream of the seed (:func:`~rs3kit.sim.episode_streams`).
 
     Parameters
     ----------
@@ -113,7 +116,9 @@ class DynamicsEnv(gymnasium.Env):
         self.model = model
         self.cost = cost
         self.steps = check_positive_int(steps, "steps")
-        noise = np.broadcast_to(np.asarray(control_noise, dtype=float), (model.nu,))
+        noise = real_array(control_noise, "control_noise")
+        if noise.ndim == 0:
+            noise = np.full(model.nu, float(noise))
         self.control_noise = check_std(noise, model.nu, "control_noise")
         self.noise_model = check_noise_model(noise_model)
         self.params = (

@@ -10,7 +10,7 @@ from rs3kit.envs.dynamics_env import DynamicsEnv, InitialState
 
 __all__ = ["ENV_IDS", "cartpole_env", "pendulum_env", "quadcopter_env", "register_envs"]
 
-#: The registered environment ids and their episode lengths.
+#: The registered environment ids and their default episode lengths (``steps=`` changes one).
 ENV_IDS: dict[str, int] = {
     "rs3kit/Pendulum-v0": 100,
     "rs3kit/CartPole-v0": 150,
@@ -164,8 +164,7 @@ def register_envs() -> None:
     }
     for env_id, factory in factories.items():
         if env_id not in gymnasium.registry:
-            gymnasium.register(
-                id=env_id,
-                entry_point=f"rs3kit.envs.systems:{factory}",
-                max_episode_steps=ENV_IDS[env_id],
-            )
+            # No max_episode_steps: the environment truncates itself after
+            # its `steps` (which may be changed) and pays the terminal cost
+            # then; gymnasium's TimeLimit would cut it off before.
+            gymnasium.register(id=env_id, entry_point=f"rs3kit.envs.systems:{factory}")

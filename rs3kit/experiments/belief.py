@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from rs3kit._progress import track
+from rs3kit._progress import Progress
 from rs3kit.costs import QuadraticCost
 from rs3kit.dynamics.symbolic import SymbolicDynamics
 from rs3kit.estimation import (
@@ -201,9 +201,7 @@ def _pendulum(case: str) -> BeliefSetup:
         "r": (0.01,),
         "angles": (0,),
         "horizon": 6,
-        "controller": RS3Config(
-            n_samples=128, n_scenarios=16, n_iterations=4, first_iterations=40
-        ),
+        "controller": RS3Config(n_samples=128, n_scenarios=16, n_iterations=4, first_iterations=40),
         "sampling_variance": (4.0,),
         "initial_control": (0.0,),
         # The appendix's (1e-5, 1e-5, 1e-9) impoverishes 1000 particles until
@@ -248,9 +246,7 @@ def _cartpole(case: str) -> BeliefSetup:
         "angles": (2,),
         "sensor_variance": (1.0, 1.0, 0.25, 0.25),
         "horizon": 40,
-        "controller": RS3Config(
-            n_samples=256, n_scenarios=8, n_iterations=4, first_iterations=40
-        ),
+        "controller": RS3Config(n_samples=256, n_scenarios=8, n_iterations=4, first_iterations=40),
         "sampling_variance": (25.0,),
         "initial_control": (0.0,),
         "process_noise_est": (0.001, 0.001, 0.001, 0.001, 1e-6),
@@ -294,9 +290,7 @@ def _quadcopter(case: str) -> BeliefSetup:
         "angles": (),
         "sensor_variance": (0.1, 0.1, 0.1, 0.01, 0.01, 0.01, 0.08, 0.08, 0.08, 0.01, 0.1, 0.01),
         "horizon": 20,
-        "controller": RS3Config(
-            n_samples=256, n_scenarios=8, n_iterations=4, first_iterations=40
-        ),
+        "controller": RS3Config(n_samples=256, n_scenarios=8, n_iterations=4, first_iterations=40),
         "sampling_variance": (4.0, 0.01, 0.01, 0.01),
         "initial_control": (_HOVER, 0.0, 0.0, 0.0),
         # The appendix's (0.02 x3, 0.03 x3, 0.04 x6, 0.001) lets the drag
@@ -582,11 +576,14 @@ def run_belief(
     loop = make_belief_loop(setup, estimate=estimate)
     seeds = np.arange(seed, seed + episodes, dtype=np.int64)
     label = f"{setup.name} ({'with' if estimate else 'without'} estimation) episodes"
-    iterator = track(seeds, episodes, label, enabled=progress)
     start = time.perf_counter()
-    trajectories = [
-        run_belief_episode(setup, estimate=estimate, seed=int(s), loop=loop) for s in iterator
-    ]
+    trajectories = []
+    with Progress(episodes, label, enabled=progress) as shown:
+        for s in seeds:
+            trajectories.append(
+                run_belief_episode(setup, estimate=estimate, seed=int(s), loop=loop)
+            )
+            shown.update()
     wall = time.perf_counter() - start
     costs = np.array([t.total_cost for t in trajectories])
     nx = loop[0].nx

@@ -9,6 +9,7 @@ apart from the evaluation seeds (1000 and up).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -140,8 +141,10 @@ class ComparisonSetup:
         ValueError
             If ``system``, ``sampling`` or ``policy`` is unknown, ``noise``
             is negative or not finite, ``steps``/``horizon`` are not
-            positive, ``gamma`` is outside ``[0, 1)`` or a variance or
-            ``kappa`` is not positive.
+            positive, ``gamma`` is outside ``[0, 1)``, a variance or
+            ``kappa`` is not positive, ``x0``, ``q`` or ``r`` has the wrong
+            length or a value that is not finite (or a negative weight), or
+            ``angles`` names no state of the system.
         """
         choices = {
             "system": ("pendulum", "cartpole"),
@@ -159,6 +162,33 @@ class ComparisonSetup:
         for name in ("sampling_variance", "kappa", "gain_variance"):
             check_real(getattr(self, name), name, low=0.0, low_open=True)
         check_noise_model(self.noise_model)
+        nx, nu = _DIMENSIONS[self.system]
+        for name, size in (("x0", nx), ("q", nx), ("r", nu)):
+            values = getattr(self, name)
+            if len(values) != size or not all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+                for v in values
+            ):
+                message = (
+                    f"{name} must be {size} finite numbers for the {self.system}, got {values!r}"
+                )
+                raise ValueError(message)
+        if any(v < 0 for v in (*self.q, *self.r)):
+            message = f"the cost weights q and r must be non-negative, got {self.q!r}, {self.r!r}"
+            raise ValueError(message)
+        angles = self.angles
+        if (
+            not angles
+            or len(set(angles)) != len(angles)
+            or not all(
+                isinstance(i, int) and not isinstance(i, bool) and 0 <= i < nx for i in angles
+            )
+        ):
+            message = (
+                f"angles must name the {self.system}'s angle among its {nx} states "
+                f"(distinct integers, the swing-up angle first), got {angles!r}"
+            )
+            raise ValueError(message)
 
     def cost(self) -> QuadraticCost:
         """The appendix cost: running ``x'Qx + u'Ru``, terminal ``x'Qx``.
@@ -170,6 +200,9 @@ class ComparisonSetup:
         """
         return QuadraticCost(list(self.q), list(self.r), np.zeros(len(self.q)), angles=self.angles)
 
+
+# State and control dimensions of the two systems.
+_DIMENSIONS = {"pendulum": (2, 1), "cartpole": (4, 1)}
 
 #: The paper's two tasks: episode length, start, appendix cost weights, wrapped angles.
 TASKS: dict[str, dict[str, object]] = {

@@ -77,6 +77,9 @@ class RunConfig:
             raise TypeError(message)
         check_positive_int(self.episodes, "episodes")
         check_positive_int(self.seed, "seed", minimum=0)
+        if not isinstance(self.settings, str):
+            message = f"settings must be a string (a name or a path), got {self.settings!r}"
+            raise TypeError(message)
         if self.risk not in RISKS:
             message = f"risk must be one of {tuple(RISKS)}, got {self.risk!r}"
             raise ValueError(message)

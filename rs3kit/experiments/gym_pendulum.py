@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from rs3kit._validation import check_positive_int
 from rs3kit.costs import QuadraticCost
 from rs3kit.mpc import RS3Config, RS3Controller
 from rs3kit.policies import OpenLoopPolicy
@@ -134,6 +135,8 @@ def run_pendulum_v1(
     ------
     ImportError
         Without gymnasium (``pip install 'rs3kit[envs]'``).
+    ValueError
+        If ``episodes`` is not positive or ``seed`` is negative.
     """
     try:
         import gymnasium
@@ -142,6 +145,8 @@ def run_pendulum_v1(
         raise ImportError(message) from error
     from rs3kit.sim import simulate_env
 
+    episodes = check_positive_int(episodes, "episodes")
+    seed = check_positive_int(seed, "seed", minimum=0)
     chosen = pendulum_v1_controller() if controller is None else controller
     env = gymnasium.make("Pendulum-v1")
     seeds = np.arange(seed, seed + episodes, dtype=np.int64)

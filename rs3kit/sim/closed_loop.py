@@ -11,13 +11,14 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rs3kit._progress import track
+from rs3kit._progress import Progress
 from rs3kit._validation import (
     as_array,
     check_cost_dimensions,
     check_finite,
     check_noise_model,
     check_positive_int,
+    check_real,
     check_rng,
     check_std,
     real_array,
@@ -290,6 +291,8 @@ def simulate(
         message = f"cost must be a Cost, got {type(cost).__name__}"
         raise TypeError(message)
     check_cost_dimensions(cost, plant)
+    if estimator_rng is not None:
+        check_rng(estimator_rng, "estimator_rng")
     tracker = None if estimator is None else _Tracker(plant, estimator, estimator_rng, sensor)
     controller.reset(seed)
     states = np.empty((steps + 1, plant.nx))
@@ -340,7 +343,7 @@ def simulate(
 def ends_upright(
     trajectory: Trajectory, angle: int, *, tolerance: float = 0.5, hold: int = 10
 ) -> bool:
-    """Whether a swing-up episode ends balancing: ``|wrap(theta)| < tolerance`` at its end.
+    """Whether a swing-up episode ends balancing: its last ``hold`` states near upright.
 
     Parameters
     ----------
@@ -349,27 +352,42 @@ def ends_upright(
     angle : int
         Index of the angle state (0 = upright, wrapped to ``(-pi, pi]``).
     tolerance : float, default 0.5
-        Radians (about 29 degrees: under control noise a balancing pole
-        wanders by tenths of a radian).
+        ``|wrap(theta)| < tolerance`` in radians (about 29 degrees: under
+        control noise a balancing pole wanders by tenths of a radian).
     hold : int, default 10
-        The last ``hold + 1`` states (the final one included) must all be
-        within ``tolerance``; ``0`` looks at the final state only.
+        How many of the last states (the final one included) must all be
+        within ``tolerance``; at most the episode's ``K + 1``.
 
     Returns
     -------
     bool
         True if the episode ends upright and stays there.
 
+    Raises
+    ------
+    ValueError
+        If ``angle`` is no state index, ``tolerance`` is not positive, or
+        ``hold`` is not in ``1..K + 1``.
+
     Examples
     --------
     >>> import numpy as np
     >>> states = np.array([[np.pi, 0.0], [0.05, 0.0], [2 * np.pi, 0.0]])
     >>> t = Trajectory(states, np.zeros((2, 1)), np.zeros(2), 0.0, 0.0, np.zeros(2))
-    >>> ends_upright(t, 0, hold=1), ends_upright(t, 0, hold=2)
+    >>> ends_upright(t, 0, hold=2), ends_upright(t, 0, hold=3)
     (True, False)
     """
-    check_positive_int(hold, "hold", minimum=0)
-    theta = trajectory.states[-(hold + 1) :, angle]
+    states = trajectory.states
+    check_positive_int(angle, "angle", minimum=0)
+    if angle >= states.shape[1]:
+        message = f"angle must index one of the {states.shape[1]} states, got {angle}"
+        raise ValueError(message)
+    check_real(tolerance, "tolerance", low=0.0, low_open=True)
+    check_positive_int(hold, "hold")
+    if hold > states.shape[0]:
+        message = f"hold must be at most the episode's {states.shape[0]} states, got {hold}"
+        raise ValueError(message)
+    theta = states[-hold:, angle]
     wrapped = np.pi - np.mod(np.pi - theta, 2 * np.pi)
     return bool(np.all(np.abs(wrapped) < tolerance))
 
@@ -499,8 +517,11 @@ def evaluate(
     """
     episodes = check_positive_int(episodes, "episodes")
     seeds = np.arange(seed, seed + episodes, dtype=np.int64)
-    iterator = track(seeds, episodes, "episodes", enabled=progress)
-    costs = np.array([_total_cost(run_episode(int(s))) for s in iterator])
+    costs = np.empty(episodes)
+    with Progress(episodes, "episodes", enabled=progress) as shown:
+        for index, s in enumerate(seeds):
+            costs[index] = _total_cost(run_episode(int(s)))
+            shown.update()
     row = costs[None, :]
     return Evaluation(
         costs=costs,

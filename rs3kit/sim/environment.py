@@ -63,7 +63,10 @@ def simulate_env(
     the control (cast to the action space's dtype) until ``steps`` steps or
     the episode terminates or is truncated. The controller is reset with the
     controller stream of :func:`~rs3kit.sim.episode_streams` (``seed``), so
-    its randomness is apart from the environment's.
+    its randomness is apart from the environment's. The environment draws
+    its own randomness from ``reset(seed=seed)``: on ``rs3kit/Pendulum-v0``
+    that is other noise than ``rs3kit run`` draws for the same seed (its plant
+    uses the plant stream of :func:`~rs3kit.sim.episode_streams`).
 
     Parameters
     ----------
@@ -94,13 +97,18 @@ def simulate_env(
     ------
     TypeError
         If ``seed`` is not an integer, or the controller has no
-        ``act``/``reset``.
+        ``act``/``reset`` or its ``act`` returns no ``(control, info)`` pair.
+    ValueError
+        If ``seed`` is negative or a control is not finite.
     ShapeError
         If the observed state changes size, or a control has the wrong shape.
     """
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
         message = f"seed must be an integer (gymnasium's reset(seed=...)), got {seed!r}"
         raise TypeError(message)
+    if seed < 0:
+        message = f"seed must be a non-negative integer, got {seed}"
+        raise ValueError(message)
     steps = check_positive_int(steps, "steps")
     for method in ("act", "reset"):
         if not callable(getattr(controller, method, None)):
@@ -115,8 +123,15 @@ def simulate_env(
     state = real_array(read(env, observation), "the observed state").reshape(-1)
     states, controls, rewards, times = [state], [], [], []
     for _ in range(steps):
-        control, info = controller.act(state)
+        answer = controller.act(state)
+        if not (isinstance(answer, tuple) and len(answer) == 2):
+            message = f"controller.act must return (control, info), got {type(answer).__name__}"
+            raise TypeError(message)
+        control, info = answer
         control = real_array(control, "the control of controller.act").reshape(-1)
+        if not np.isfinite(control).all():
+            message = f"controller.act returned a control that is not finite: {control}"
+            raise ValueError(message)
         if shape is not None and control.shape != tuple(shape):
             message = f"the controller returned shape {control.shape}; the env takes {shape}"
             raise ShapeError(message)

@@ -22,12 +22,12 @@ def test_every_registered_environment_passes_gymnasiums_checker(env_id) -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)  # advice: normalised, bounded spaces
         check_env(env.unwrapped)
-    assert env.spec.max_episode_steps == ENV_IDS[env_id]
+    assert env.unwrapped.steps == ENV_IDS[env_id]
     first, _ = env.reset(seed=3)
-    [env.step(env.action_space.sample()) for _ in range(3)]
+    for _ in range(3):
+        env.step(env.action_space.sample())
     again, _ = env.reset(seed=3)
     np.testing.assert_array_equal(first, again)
-    env.action_space.seed(0)
 
 
 @pytest.mark.parametrize("env_id", list(ENV_IDS))
@@ -98,7 +98,7 @@ def test_dynamics_env_takes_a_start_sampler_and_checks_its_arguments() -> None:
 
 
 def test_a_diverging_state_terminates_the_episode_with_minus_infinity() -> None:
-    env = gymnasium.make("rs3kit/Quadcopter-v0", steps=1000, max_episode_steps=1000)
+    env = gymnasium.make("rs3kit/Quadcopter-v0", steps=1000)
     env.reset(seed=0)
     taken = 0
     terminated = False
@@ -113,3 +113,17 @@ def test_a_diverging_state_terminates_the_episode_with_minus_infinity() -> None:
     assert not np.isfinite(observation).all()
     with pytest.raises(RuntimeError, match="reset"):
         env.step(np.ones(4))
+
+
+def test_a_longer_episode_still_pays_its_terminal_cost_on_the_last_step() -> None:
+    env = gymnasium.make("rs3kit/Pendulum-v0", steps=150)
+    previous, _ = env.reset(seed=0)
+    truncated, rewards = False, []
+    while not truncated:
+        before = previous
+        previous, reward, _, truncated, _ = env.step(np.zeros(1))
+        rewards.append(reward)
+    assert len(rewards) == 150
+    cost = env.unwrapped.cost
+    expected = float(cost.running(before, np.zeros(1))) + float(cost.terminal(previous))
+    assert -rewards[-1] == pytest.approx(expected, rel=1e-12)

@@ -83,3 +83,34 @@ def test_bad_files_name_the_table_and_key(edit, match) -> None:
 def test_a_missing_file_is_a_clear_error(tmp_path) -> None:
     with pytest.raises(ValueError, match="does not exist"):
         load_run_config(tmp_path / "none.toml")
+
+
+@pytest.mark.parametrize(
+    ("edit", "match"),
+    [
+        (("x0 = [-3.141592653589793, 0.0]", "x0 = [1.0]"), "x0 must be 2 finite numbers"),
+        (("x0 = [-3.141592653589793, 0.0]", "x0 = [nan, 0.0]"), "x0 must be 2 finite numbers"),
+        (("q = [3.0, 0.01]", "q = [3.0]"), "q must be 2 finite numbers"),
+        (("r = [0.01]", "r = [-0.01]"), "non-negative"),
+        (("angles = [0]", "angles = []"), "angles must name"),
+        (("angles = [0]", "angles = [0.0]"), "angles must name"),
+        (("angles = [0]", "angles = [2]"), "angles must name"),
+    ],
+)
+def test_task_values_are_checked_against_the_system(edit, match) -> None:
+    text = run_config_toml(RunConfig(load_settings("hand").setup("pendulum", 1.0)))
+    old, new = edit
+    assert old in text
+    with pytest.raises(ValueError, match=match):
+        read_run_config(text.replace(old, new, 1))
+
+
+def test_numpy_values_are_written_as_toml_numbers() -> None:
+    import numpy as np
+
+    setup = load_settings("hand").setup("pendulum", 1.0)
+    config = RunConfig(replace(setup, noise=np.float64(0.3), steps=np.int64(40)), episodes=3)
+    back = read_run_config(run_config_toml(config))
+    assert back.setup.noise == 0.3
+    assert type(back.setup.noise) is float
+    assert back.setup.steps == 40

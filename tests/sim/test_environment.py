@@ -79,3 +79,24 @@ def test_rs3_swings_pendulum_v1_up_from_random_starts() -> None:
     # The three starts' returns, measured: -127.4, -1.0, -116.9. A controller
     # that does not swing up scores below -600 from a hanging start.
     assert result.mean > -200
+
+
+class Broken:
+    def __init__(self, answer):
+        self.answer = answer
+
+    def reset(self, seed=None) -> None:
+        pass
+
+    def act(self, state):
+        return self.answer
+
+
+def test_bad_controls_and_seeds_name_what_is_wrong() -> None:
+    env = gymnasium.make("Pendulum-v1")
+    with pytest.raises(ValueError, match="not finite"):
+        simulate_env(env, Broken((np.array([np.nan]), None)), steps=2, seed=0)
+    with pytest.raises(TypeError, match=r"\(control, info\)"):
+        simulate_env(env, Broken(np.zeros(1)), steps=2, seed=0)
+    with pytest.raises(ValueError, match="seed must be a non-negative"):
+        simulate_env(env, Broken((np.zeros(1), None)), steps=2, seed=-1)
