@@ -134,8 +134,6 @@ def test_files_rs3kit_did_not_write_are_never_replaced(tmp_path, capsys) -> None
 
 
 def test_a_sweep_resumes_only_under_the_same_settings(tmp_path, capsys, monkeypatch) -> None:
-    from rs3kit.cli import reproduce
-
     calls = []
 
     def no_sweep(*args, **kwargs):  # the folder checks come first: stop there
@@ -153,10 +151,6 @@ def test_a_sweep_resumes_only_under_the_same_settings(tmp_path, capsys, monkeypa
     line = _one_line_error(capsys, _exit_code(argv), 2)
     assert "holds the episodes of another sweep (its settings_sha256 differs" in line
     assert not calls
-    assert reproduce._STORE_PARTS  # the store's own parts are known
     assert _exit_code([*argv, "--overwrite"]) == 0  # afresh: reaches the sweep
     assert calls
-    assert (
-        not (folder / "config.json").exists()
-        or json.loads((folder / "config.json").read_text())["settings_sha256"] != "0" * 64
-    )
+    assert json.loads((folder / "config.json").read_text())["settings_sha256"] != "0" * 64
