@@ -119,18 +119,21 @@ def plot_trajectories(
     names = [*state_names, *control_names]
     figure, axes = plt.subplots(len(names), 1, figsize=(7, 1.8 * len(names) + 0.4), sharex=True)
     axes = np.atleast_1d(axes)
+    alpha = float(np.clip(2.0 / np.sqrt(max(len(trajectories), 1)), 0.15, 0.8))  # few: darker
     for trajectory in trajectories:
         time = dt * np.arange(trajectory.states.shape[0])
         for i in range(len(state_names)):
             shown_time, values = time, trajectory.states[:, i]
             if i in angles:
                 shown_time, values = _wrapped(time, values)
-            axes[i].plot(shown_time, values, color="C0", alpha=0.3, lw=0.8)
+            axes[i].plot(shown_time, values, color="C0", alpha=alpha, lw=0.9)
         for j in range(len(control_names)):
             # Control k holds over [t_k, t_k+1): repeat the last one at the end
             # so that its interval is drawn too.
             held = np.append(trajectory.controls[:, j], trajectory.controls[-1:, j])
-            axes[len(state_names) + j].step(time, held, where="post", color="C1", alpha=0.3, lw=0.8)
+            axes[len(state_names) + j].step(
+                time, held, where="post", color="C1", alpha=alpha, lw=0.9
+            )
     for i, (axis, name) in enumerate(zip(axes, names, strict=True)):
         axis.set_ylabel(f"{name} (wrapped)" if i in angles else name)
         if i in angles:
