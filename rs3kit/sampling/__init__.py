@@ -6,10 +6,13 @@ contract for user subclasses (four members to implement);
 policy parameters, and :func:`shift_blocks` shifts one time-blocked vector.
 The built-ins, all time-indexed, are :class:`Gaussian` (fixed
 covariance, diagonal or full), :class:`AdaptiveGaussian` (diagonal, variances
-searched too) and :class:`TruncatedGaussian` (box bounds, feasible samples).
+searched too) and :class:`TruncatedGaussian` (box bounds, feasible samples);
+:func:`colored_noise_gaussian` makes a :class:`Gaussian` whose plans are
+``1/f^beta`` noise over the horizon (smooth for ``beta`` of 1 and more).
 """
 
 from rs3kit.sampling.base import SamplingDistribution, TimeIndexedDistribution, shift_blocks
+from rs3kit.sampling.colored import colored_noise_covariance, colored_noise_gaussian
 from rs3kit.sampling.gaussian import AdaptiveGaussian, Gaussian
 from rs3kit.sampling.truncated import TruncatedGaussian
 
@@ -19,5 +22,7 @@ __all__ = [
     "SamplingDistribution",
     "TimeIndexedDistribution",
     "TruncatedGaussian",
+    "colored_noise_covariance",
+    "colored_noise_gaussian",
     "shift_blocks",
 ]

@@ -2,10 +2,11 @@
 
 The base class :class:`ShapeFunction` is the contract for user subclasses; the
 built-ins are :class:`Identity`, :class:`Exponential` (MPPI's weighting) and
-:class:`Sigmoid` (a soft CEM).
+:class:`Sigmoid` (a soft CEM) and :class:`Elite` (the hard elite fraction of
+CEM).
 """
 
 from rs3kit.shape.base import ShapeFunction
-from rs3kit.shape.functions import Exponential, Identity, Sigmoid
+from rs3kit.shape.functions import Elite, Exponential, Identity, Sigmoid
 
-__all__ = ["Exponential", "Identity", "ShapeFunction", "Sigmoid"]
+__all__ = ["Elite", "Exponential", "Identity", "ShapeFunction", "Sigmoid"]

@@ -12,7 +12,7 @@ from rs3kit._quantile import lower_quantile
 from rs3kit._validation import check_real
 from rs3kit.shape.base import ShapeFunction
 
-__all__ = ["Exponential", "Identity", "Sigmoid"]
+__all__ = ["Elite", "Exponential", "Identity", "Sigmoid"]
 
 FloatArray = NDArray[np.float64]
 
@@ -132,6 +132,57 @@ class Exponential(ShapeFunction):
         """Exponential weights (see :meth:`ShapeFunction._weights`)."""
         with np.errstate(over="ignore", under="ignore"):
             return np.exp(-self.kappa * (values - values.min()))
+
+
+@dataclass(frozen=True)
+class Elite(ShapeFunction):
+    r"""Hard elite selection (the cross-entropy method): equal weight on the best fraction.
+
+    The ``k = ceil(fraction K)`` candidates with the lowest risks (of the
+    ``K`` finite ones) share the weight equally; the rest get none. Risks
+    tied with the ``k``-th lowest share the weight left at the threshold
+    equally, so equal risks always get equal weights (the contract's
+    permutation rule) and exactly ``k`` candidates' worth of weight is given.
+
+    Parameters
+    ----------
+    fraction : float
+        The elite fraction ``rho``, in ``(0, 1]`` (iCEM and CEM commonly use
+        0.1; ``1`` weighs every candidate equally).
+
+    Notes
+    -----
+    With the cross-entropy method's refit (the elites' sample mean and
+    variance) this is CEM; with the natural-gradient step of
+    :func:`~rs3kit.search.search_step` and a unit step, the mean moves to the
+    elites' mean exactly and the variance to their spread about the previous
+    mean.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rs3kit.shape import Elite
+    >>> Elite(0.5)(np.array([3.0, 1.0, 2.0, 4.0]))
+    array([0. , 0.5, 0.5, 0. ])
+    >>> Elite(0.5)(np.array([1.0, 2.0, 2.0, 2.0]))  # the threshold is tied
+    array([0.5       , 0.16666667, 0.16666667, 0.16666667])
+    """
+
+    fraction: float
+
+    def __post_init__(self) -> None:
+        """Validate ``fraction``."""
+        check_real(self.fraction, "fraction", low=0.0, high=1.0, low_open=True)
+
+    def _weights(self, values: FloatArray) -> FloatArray:
+        """Elite indicator weights (see :meth:`ShapeFunction._weights`)."""
+        k = max(1, int(np.ceil(self.fraction * values.shape[0] - 1e-12)))
+        threshold = np.partition(values, k - 1)[k - 1]
+        below = values < threshold
+        at = values == threshold
+        weights = np.where(below, 1.0, 0.0)
+        weights[at] = (k - int(below.sum())) / int(at.sum())
+        return weights
 
 
 @dataclass(frozen=True)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from rs3kit import ShapeError
-from rs3kit.shape import Exponential, Identity, ShapeFunction, Sigmoid
+from rs3kit.shape import Elite, Exponential, Identity, ShapeFunction, Sigmoid
 from rs3kit.testing import check_shape_function
 
 BUILT_INS = [
@@ -15,6 +15,9 @@ BUILT_INS = [
     Exponential(1e3),
     Sigmoid(1.0, 0.1),
     Sigmoid(50.0, 0.5, upper_bound=1e9),
+    Elite(0.1),
+    Elite(0.5),
+    Elite(1.0),
 ]
 
 
@@ -130,3 +133,37 @@ def test_huge_unnormalised_weights_are_normalised_without_overflow() -> None:
             return np.full_like(values, 1e308)
 
     np.testing.assert_allclose(Huge()([1.0, 2.0, 3.0]), np.full(3, 1 / 3))
+
+
+@pytest.mark.parametrize(
+    ("n", "fraction", "k"), [(10, 0.1, 1), (10, 0.25, 3), (7, 1.0, 7), (3, 0.01, 1)]
+)
+def test_elite_weighs_the_best_ceil_fraction_n_equally(n, fraction, k) -> None:
+    risks = np.random.default_rng(n).permutation(np.arange(n, dtype=float))
+    weights = Elite(fraction)(risks)
+    np.testing.assert_allclose(weights[np.argsort(risks)[:k]], 1.0 / k)
+    assert weights[np.argsort(risks)[k:]].sum() == 0.0
+
+
+def test_elite_shares_a_tied_threshold_and_skips_diverged_candidates() -> None:
+    weights = Elite(0.4)(np.array([5.0, 1.0, 3.0, 3.0, 3.0, np.inf]))  # k = 2 of 5 finite
+    np.testing.assert_allclose(weights, [0.0, 0.5, 1 / 6, 1 / 6, 1 / 6, 0.0])
+    with pytest.raises(ValueError, match="fraction"):
+        Elite(0.0)
+    with pytest.raises(ValueError, match="fraction"):
+        Elite(1.5)
+
+
+def test_elite_with_a_unit_step_moves_the_mean_to_the_elites_mean() -> None:
+    from rs3kit.sampling import AdaptiveGaussian
+    from rs3kit.search import search_step
+
+    rng = np.random.default_rng(0)
+    before = AdaptiveGaussian(np.zeros(2), np.ones(2))
+    eta = before.sample(200, rng=rng)
+    risk = ((eta - [0.5, -0.3]) ** 2).sum(axis=1)
+    after = search_step(before, eta, risk, Elite(0.1), 1.0)
+    elites = eta[np.argsort(risk)[:20]]
+    np.testing.assert_allclose(after.mean, elites.mean(axis=0), rtol=1e-12)
+    # The natural-gradient step's variance: the elites' spread about the old mean.
+    np.testing.assert_allclose(after.variance, (elites**2).mean(axis=0), rtol=1e-10)
