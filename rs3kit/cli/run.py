@@ -7,6 +7,8 @@ import json
 import time
 from pathlib import Path
 
+import numpy as np
+
 from rs3kit.cli._common import (
     OUTPUT_ROOT,
     UsageError,
@@ -220,7 +222,7 @@ def run(args: argparse.Namespace) -> int:
     from rs3kit.experiments import run_setup
     from rs3kit.experiments.config import run_config_toml
     from rs3kit.risk import CVaR
-    from rs3kit.sim import ends_upright
+    from rs3kit.sim import ends_upright, smoothness
 
     config = run_config(args)
     setup = config.setup
@@ -241,16 +243,17 @@ def run(args: argparse.Namespace) -> int:
     wall = time.perf_counter() - start
     steps = sum(t.solve_times.size for t in trajectories)
     per_step_ms = 1e3 * float(sum(t.solve_times.sum() for t in trajectories) / steps)
+    change = float(np.mean([smoothness(t) for t in trajectories]))
     angle, hold = setup.angles[0], min(10, setup.steps + 1)
     upright = sum(ends_upright(t, angle, hold=hold) for t in trajectories)
     gamma = f"{setup.gamma:g}"
     print(
         f"{'mean':>10}{'VaR ' + gamma:>10}{'CVaR ' + gamma:>10}{'upright':>9}"
-        f"{'ms/step':>9}{'wall s':>8}"
+        f"{'|du|':>8}{'ms/step':>9}{'wall s':>8}"
     )
     print(
         f"{evaluation.mean:10.1f}{evaluation.var:10.1f}{evaluation.cvar:10.1f}"
-        f"{f'{upright}/{len(trajectories)}':>9}{per_step_ms:9.1f}{wall:8.1f}"
+        f"{f'{upright}/{len(trajectories)}':>9}{change:8.2f}{per_step_ms:9.1f}{wall:8.1f}"
     )
     summary = {
         "system": setup.system,
@@ -267,6 +270,8 @@ def run(args: argparse.Namespace) -> int:
         "CVaR": evaluation.cvar,
         "upright": int(upright),
         "upright_means": f"|theta| < 0.5 rad in the last {hold} states (rs3kit.sim.ends_upright)",
+        "smoothness": change,
+        "smoothness_means": "mean |u_t - u_(t-1)| of the planned controls (rs3kit.sim.smoothness)",
         "wall_time_s": wall,
         "ms_per_step": per_step_ms,
         "settings": config.settings,

@@ -34,6 +34,9 @@ class ReportRow:
         Mean, VaR(0.9) and CVaR(0.9) of their costs.
     mean_ci, cvar_ci : tuple of float
         90 % percentile-bootstrap intervals of the mean and the CVaR.
+    smoothness : float
+        Mean ``|u_t - u_(t-1)|`` of the planned controls over the episodes
+        (NaN for records stored before it was recorded).
     """
 
     system: str
@@ -45,6 +48,7 @@ class ReportRow:
     cvar: float
     mean_ci: tuple[float, float]
     cvar_ci: tuple[float, float]
+    smoothness: float = float("nan")
 
 
 @dataclass(frozen=True)
@@ -154,6 +158,18 @@ def _costs(
     return {key: np.array([c for _, c in sorted(v)]) for key, v in groups.items()}
 
 
+def _smoothness(store: ResultStore, keys: set[str] | None) -> dict[tuple[str, float, str], float]:
+    """The mean smoothness of each (setting, method), over the records that hold it."""
+    groups: dict[tuple[str, float, str], list[float]] = {}
+    for result in store.results():
+        if (keys is None or result["key"] in keys) and isinstance(
+            result.get("smoothness"), (int, float)
+        ):
+            key = (result["system"], float(result["noise"]), result["method"])
+            groups.setdefault(key, []).append(float(result["smoothness"]))
+    return {key: float(np.mean(values)) for key, values in groups.items()}
+
+
 def summarise(store: ResultStore, keys: set[str] | None = None) -> list[ReportRow]:
     """The statistics of every (setting, method) in the store.
 
@@ -170,6 +186,7 @@ def summarise(store: ResultStore, keys: set[str] | None = None) -> list[ReportRo
         Sorted by system, noise and method.
     """
     rows = []
+    smooth = _smoothness(store, keys)
     order = {method: i for i, method in enumerate(METHODS)}
     for (system, noise, method), costs in sorted(
         _costs(store, keys).items(),
@@ -186,6 +203,7 @@ def summarise(store: ResultStore, keys: set[str] | None = None) -> list[ReportRo
                 cvar=_cvar(costs),
                 mean_ci=bootstrap_interval(costs, lambda c: float(c.mean())),
                 cvar_ci=bootstrap_interval(costs, _cvar),
+                smoothness=smooth.get((system, noise, method), float("nan")),
             )
         )
     return rows
@@ -254,14 +272,15 @@ def write_report(directory: str | Path) -> Path:
         + (f", {len(skipped)} unusable records skipped." if skipped else "."),
         "Built only from the stored per-episode results in `done/`.",
         "",
-        "| system | noise | method | episodes | mean [90 % CI] | VaR 0.9 | CVaR 0.9 [90 % CI] |",
-        "|---|---|---|---|---|---|---|",
+        "| system | noise | method | episodes | mean [90 % CI] | VaR 0.9 | CVaR 0.9 [90 % CI] "
+        "| mean abs(du) |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(
             f"| {r.system} | {r.noise} | {r.method} | {r.episodes} | {r.mean:.1f} "
             f"[{r.mean_ci[0]:.1f}, {r.mean_ci[1]:.1f}] | {r.var:.1f} | {r.cvar:.1f} "
-            f"[{r.cvar_ci[0]:.1f}, {r.cvar_ci[1]:.1f}] |"
+            f"[{r.cvar_ci[0]:.1f}, {r.cvar_ci[1]:.1f}] | {r.smoothness:.2f} |"
         )
     lines += ["", "```", format_table1(table_rows), "```", ""]
     differences = risk_differences(store)

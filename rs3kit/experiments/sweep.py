@@ -46,6 +46,7 @@ from rs3kit.experiments.comparison import make_controller, run_episode
 from rs3kit.experiments.settings import DEFAULT_SETTINGS, load_settings
 from rs3kit.experiments.table1 import SETTINGS
 from rs3kit.risk import CVaR, Expectation
+from rs3kit.sim import smoothness
 
 __all__ = [
     "METHODS",
@@ -201,7 +202,8 @@ def run_task(task: EpisodeTask) -> dict[str, Any]:
     Returns
     -------
     dict
-        The task's fields, its ``key``, ``cost``, ``final_state`` and
+        The task's fields, its ``key``, ``cost``, ``smoothness`` (mean
+        ``|u_t - u_(t-1)|`` of the planned controls), ``final_state`` and
         ``seconds``.
     """
     os.environ["RS3KIT_NUM_THREADS"] = "1"
@@ -220,6 +222,7 @@ def run_task(task: EpisodeTask) -> dict[str, Any]:
         **asdict(task),
         "key": task.key,
         "cost": trajectory.total_cost,
+        "smoothness": smoothness(trajectory),
         "final_state": trajectory.states[-1].tolist(),
         "seconds": time.perf_counter() - start,
     }

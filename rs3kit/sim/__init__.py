@@ -11,6 +11,7 @@ from rs3kit.sim.closed_loop import (
     episode_streams,
     evaluate,
     simulate,
+    smoothness,
 )
 from rs3kit.sim.environment import simulate_env
 
@@ -23,4 +24,5 @@ __all__ = [
     "evaluate",
     "simulate",
     "simulate_env",
+    "smoothness",
 ]

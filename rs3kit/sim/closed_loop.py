@@ -38,6 +38,7 @@ __all__ = [
     "episode_streams",
     "evaluate",
     "simulate",
+    "smoothness",
 ]
 
 
@@ -125,6 +126,9 @@ class Trajectory:
     rewards : ndarray of shape (K,) or None
         On a gymnasium environment (:func:`~rs3kit.sim.simulate_env`): the
         environment's rewards (``running_costs`` holds their negatives).
+    planned_controls : ndarray of shape (K, nu) or None
+        The controller's controls, before the plant's noise and bounds
+        (:func:`simulate` and :func:`~rs3kit.sim.simulate_env` record them).
     """
 
     states: FloatArray
@@ -137,6 +141,7 @@ class Trajectory:
     belief_mean: FloatArray | None = None
     belief_std: FloatArray | None = None
     rewards: FloatArray | None = None
+    planned_controls: FloatArray | None = None
 
     def save(self, path: str | Path) -> None:
         """Write the trajectory to a ``.npz`` file.
@@ -177,7 +182,7 @@ class Trajectory:
             )
 
 
-_OPTIONAL = ("measurements", "belief_mean", "belief_std", "rewards")
+_OPTIONAL = ("measurements", "belief_mean", "belief_std", "rewards", "planned_controls")
 
 
 def simulate(
@@ -297,6 +302,7 @@ def simulate(
     controller.reset(seed)
     states = np.empty((steps + 1, plant.nx))
     controls = np.empty((steps, plant.nu))
+    planned = np.empty((steps, plant.nu))
     running = np.empty(steps)
     times = np.empty(steps)
     states[0] = state
@@ -320,6 +326,7 @@ def simulate(
             message = f"controller.act returned a control that is not finite: {control}"
             raise ValueError(message)
         times[k] = getattr(info, "solve_time", np.nan)
+        planned[k] = control
         w = std * rng.standard_normal(plant.nu)
         bounds = plant.control_lower, plant.control_upper
         applied = np.clip(control, *bounds) + w if unclipped else np.clip(control + w, *bounds)
@@ -336,6 +343,7 @@ def simulate(
         terminal_cost=terminal,
         total_cost=float(running.sum() + terminal),
         solve_times=times,
+        planned_controls=planned,
         **({} if tracker is None else tracker.record()),
     )
 
@@ -390,6 +398,39 @@ def ends_upright(
     theta = states[-hold:, angle]
     wrapped = np.pi - np.mod(np.pi - theta, 2 * np.pi)
     return bool(np.all(np.abs(wrapped) < tolerance))
+
+
+def smoothness(trajectory: Trajectory) -> float:
+    r"""How much the controls change per step: the mean of :math:`|u_t - u_{t-1}|`.
+
+    Over the controller's planned controls where the trajectory holds them
+    (the plant's noise, white, would otherwise dominate), else the applied
+    ones; averaged over the ``K - 1`` steps and the ``nu`` controls.
+
+    Parameters
+    ----------
+    trajectory : Trajectory
+        The episode.
+
+    Returns
+    -------
+    float
+        The metric (0 for an episode of one step: there is no change).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> controls = np.array([[0.0], [1.0], [3.0]])
+    >>> t = Trajectory(np.zeros((4, 1)), controls, np.zeros(3), 0.0, 0.0, np.zeros(3))
+    >>> smoothness(t)
+    1.5
+    """
+    controls = (
+        trajectory.controls if trajectory.planned_controls is None else trajectory.planned_controls
+    )
+    if controls.shape[0] < 2:
+        return 0.0
+    return float(np.abs(np.diff(controls, axis=0)).mean())
 
 
 def _total_cost(trajectory: object) -> float:

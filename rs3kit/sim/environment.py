@@ -155,4 +155,5 @@ def simulate_env(
         total_cost=float(-returns.sum()),
         solve_times=np.array(times),
         rewards=returns,
+        planned_controls=np.array(controls),
     )
