@@ -86,6 +86,9 @@ class RS3Config:
         rs3kit 0.1 did.
     seed : int, default 0
         Seed of the controller's random generator.
+    update : {"natural_gradient", "refit"}, default "natural_gradient"
+        The distribution's update (see :class:`~rs3kit.search.SearchConfig`):
+        RS3's natural-gradient step, or the moment refit of CEM.
 
     Examples
     --------
@@ -104,6 +107,7 @@ class RS3Config:
     include_mean: bool = True
     kernel_sampling: bool = True
     seed: int = 0
+    update: str = "natural_gradient"
 
     def __post_init__(self) -> None:
         """Validate the settings (the search ones as :class:`SearchConfig` does)."""
@@ -127,6 +131,7 @@ class RS3Config:
             step_size=self.step_size,
             polyak_from=self.polyak_from,
             include_mean=self.include_mean,
+            update=self.update,
         )
 
 

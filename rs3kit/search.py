@@ -44,6 +44,7 @@ from rs3kit.sampling.base import SamplingDistribution
 from rs3kit.shape.base import ShapeFunction
 
 __all__ = [
+    "UPDATES",
     "ConstantSchedule",
     "PowerSchedule",
     "SearchConfig",
@@ -289,6 +290,13 @@ class SearchConfig:
         iterates), a fraction in ``[0, 1)``; ``None`` turns averaging off.
     include_mean : bool, default False
         Replace the first candidate of every iteration by the current mean.
+    update : {"natural_gradient", "refit"}, default "natural_gradient"
+        The update of the distribution: RS3's natural-gradient step on the
+        natural parameters, or the moment refit (the mean statistics move a
+        step ``alpha`` towards the weighted moments of the candidates; with
+        :class:`~rs3kit.shape.Elite` weights and ``alpha = 1`` this is the
+        cross-entropy method). The refit needs a family with closed-form
+        moments (``distribution.can_refit``: Gaussian, AdaptiveGaussian).
 
     Examples
     --------
@@ -303,9 +311,13 @@ class SearchConfig:
     )
     polyak_from: float | None = None
     include_mean: bool = False
+    update: str = "natural_gradient"
 
     def __post_init__(self) -> None:
         """Validate the settings."""
+        if self.update not in UPDATES:
+            message = f"update must be one of {UPDATES}, got {self.update!r}"
+            raise ValueError(message)
         check_positive_int(self.n_samples, "n_samples")
         check_positive_int(self.n_iterations, "n_iterations")
         if not isinstance(self.step_size, StepSchedule):
@@ -319,6 +331,10 @@ class SearchConfig:
         if not isinstance(self.include_mean, bool):
             message = f"include_mean must be a bool, got {type(self.include_mean).__name__}"
             raise TypeError(message)
+
+
+#: The updates of :class:`SearchConfig`: RS3's natural-gradient step, or CEM's moment refit.
+UPDATES: tuple[str, ...] = ("natural_gradient", "refit")
 
 
 @dataclass(frozen=True)
@@ -501,6 +517,13 @@ def search_loop(
     _check_component("shape", shape, ShapeFunction)
     _check_component("config", config, SearchConfig)
     n_samples, n_iterations = config.n_samples, config.n_iterations
+    refit = config.update == "refit"
+    if refit and not distribution.can_refit:
+        message = (
+            f"update='refit' needs a distribution with closed-form moments (Gaussian, "
+            f"AdaptiveGaussian); {type(distribution).__name__} has none"
+        )
+        raise TypeError(message)
     start = None if config.polyak_from is None else int(config.polyak_from * n_iterations)
     history = np.empty((n_iterations, n_samples))
     initial = distribution
@@ -529,7 +552,10 @@ def search_loop(
         # weights from the shape function (non-negative, summing to 1).
         if weights is None:
             weights = shape(values)
-        distribution = distribution._update(eta, weights, alpha)
+        if refit:
+            distribution = distribution._refit(eta, weights, alpha)
+        else:
+            distribution = distribution._update(eta, weights, alpha)
         if start is not None and k >= start:
             average = polyak_average(average, distribution.natural_parameters, count)
             count += 1

@@ -21,7 +21,12 @@ from rs3kit.dynamics.symbolic import SymbolicDynamics
 from rs3kit.mpc import RS3Config, RS3Controller
 from rs3kit.policies import LinearFeedbackPolicy, OpenLoopPolicy, Policy
 from rs3kit.risk import CVaR, Expectation, RiskMeasure, WorstCase
-from rs3kit.sampling import Gaussian, SamplingDistribution, TruncatedGaussian
+from rs3kit.sampling import (
+    Gaussian,
+    SamplingDistribution,
+    TruncatedGaussian,
+    colored_noise_gaussian,
+)
 from rs3kit.scenarios import ControlNoise
 from rs3kit.shape import Exponential
 from rs3kit.sim import Evaluation, Trajectory, episode_streams, evaluate, simulate
@@ -114,6 +119,11 @@ class ComparisonSetup:
         Where the plant's noise enters, and the controller's scenarios model
         it: ``clip(u + w)`` or ``clip(u) + w`` (see
         :func:`~rs3kit.sim.simulate` and ``docs/experiments.md``).
+    sampling_beta : float
+        The color of the sampled plans (open loop, ``sampling="clipped"``):
+        0 draws each step apart (white); ``beta > 0`` draws the plans'
+        deviations as ``1/f^beta`` noise over the horizon
+        (:func:`~rs3kit.sampling.colored_noise_gaussian`), smoother plans.
     """
 
     system: str
@@ -132,6 +142,7 @@ class ComparisonSetup:
     policy: str = "open_loop"
     gain_variance: float = 1.0
     noise_model: str = "clipped"
+    sampling_beta: float = 0.0
 
     def __post_init__(self) -> None:
         """Check the fields a typo could make meaningless.
@@ -162,6 +173,14 @@ class ComparisonSetup:
         for name in ("sampling_variance", "kappa", "gain_variance"):
             check_real(getattr(self, name), name, low=0.0, low_open=True)
         check_noise_model(self.noise_model)
+        if check_real(self.sampling_beta, "sampling_beta", low=0.0) > 0 and (
+            self.sampling != "clipped" or self.policy != "open_loop"
+        ):
+            message = (
+                "sampling_beta > 0 (colored plans) needs an open-loop policy with "
+                f"sampling='clipped', got policy={self.policy!r}, sampling={self.sampling!r}"
+            )
+            raise ValueError(message)
         nx, nu = _DIMENSIONS[self.system]
         for name, size in (("x0", nx), ("q", nx), ("r", nu)):
             values = getattr(self, name)
@@ -235,6 +254,7 @@ def task_setup(
     policy: str = "open_loop",
     gain_variance: float = 1.0,
     noise_model: str = "clipped",
+    sampling_beta: float = 0.0,
 ) -> ComparisonSetup:
     """One of the paper's tasks with the given controller.
 
@@ -264,6 +284,8 @@ def task_setup(
         Sampling variance of each feedback gain.
     noise_model : {"clipped", "unclipped"}, default "clipped"
         Where the plant's noise enters (see :class:`ComparisonSetup`).
+    sampling_beta : float, default 0.0
+        The color of the sampled plans (see :class:`ComparisonSetup`).
 
     Returns
     -------
@@ -290,6 +312,7 @@ def task_setup(
         policy=policy,
         gain_variance=gain_variance,
         noise_model=noise_model,
+        sampling_beta=sampling_beta,
     )
 
 
@@ -429,6 +452,10 @@ def make_controller(setup: ComparisonSetup, risk: RiskMeasure | None = None) -> 
             np.full(size, setup.sampling_variance),
             np.tile(model.control_lower, horizon),
             np.tile(model.control_upper, horizon),
+        )
+    elif setup.sampling == "clipped" and setup.sampling_beta > 0:
+        distribution = colored_noise_gaussian(
+            np.zeros(size), setup.sampling_variance, horizon=horizon, beta=setup.sampling_beta
         )
     elif setup.sampling == "clipped":
         distribution = Gaussian(np.zeros(size), np.full(size, setup.sampling_variance))

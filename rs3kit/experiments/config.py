@@ -126,6 +126,7 @@ _POLICY_KEYS = (
     "sampling",
     "sampling_variance",
     "gain_variance",
+    "sampling_beta",
     "kappa",
 )
 _SEARCH_KEYS = tuple(f.name for f in fields(RS3Config) if f.name != "step_size")

@@ -93,6 +93,9 @@ class CellSettings:
     sampling : {"truncated", "clipped"}, default "truncated"
         Truncated Gaussian plans inside the bounds, or Gaussian plans
         clipped to them (open loop only).
+    sampling_beta : float, default 0.0
+        With ``"clipped"``: 0 white plans, ``> 0`` plans drawn as
+        ``1/f^beta`` noise over the horizon (smoother).
     provenance : dict, optional
         Where the values came from (study, trials, seeds, objective).
 
@@ -118,6 +121,7 @@ class CellSettings:
     step_power: float = 0.0
     polyak_from: float = 0.5
     sampling: str = "truncated"
+    sampling_beta: float = 0.0
     provenance: Provenance = field(default_factory=dict, compare=False)
 
     def __post_init__(self) -> None:
@@ -176,6 +180,7 @@ class CellSettings:
             sampling_variance=self.sampling_variance,
             kappa=self.kappa,
             sampling=self.sampling,
+            sampling_beta=self.sampling_beta,
             policy=self.policy,
             gain_variance=self.gain_variance,
             noise_model=noise_model,

@@ -200,6 +200,25 @@ class SamplingDistribution(ABC):
         gradient = weights @ self._sufficient_statistics(eta) - self.mean_statistics
         return self._step(gradient, step_size)
 
+    def _refit(self, eta: FloatArray, weights: FloatArray, step_size: float) -> Self:
+        r"""The moment refit: mean statistics :math:`(1 - \alpha) m + \alpha \sum_n w_n T(\eta_n)`.
+
+        With a unit step the weighted maximum-likelihood fit of the
+        candidates (the cross-entropy method's update with elite weights).
+        Families with closed-form moments override it; the others cannot
+        refit (``SearchConfig(update="refit")`` refuses them up front).
+        """
+        message = (
+            f"{type(self).__name__} has no closed-form moment refit: use "
+            "update='natural_gradient', or a Gaussian or AdaptiveGaussian"
+        )
+        raise NotImplementedError(message)
+
+    @property
+    def can_refit(self) -> bool:
+        """Whether the family implements the moment refit (``SearchConfig(update="refit")``)."""
+        return type(self)._refit is not SamplingDistribution._refit
+
     def __repr__(self) -> str:
         """Summarise the distribution."""
         return f"{type(self).__name__}(dim={self.dim})"

@@ -102,6 +102,14 @@ class Gaussian(TimeIndexedDistribution):
         super().__init__(dim)
         self._initial_mean = self._mean
 
+    def _refit(self, eta: FloatArray, weights: FloatArray, step_size: float) -> Self:
+        """The moment refit: the mean moves to ``(1 - a) mu + a sum_n w_n eta_n``.
+
+        With a fixed covariance the mean statistics are the mean, so the refit
+        is the natural-gradient step itself.
+        """
+        return self._update(eta, weights, step_size)
+
     def _with_mean(self, mean: FloatArray) -> Self:
         """A copy with another mean, sharing everything else.
 
@@ -321,6 +329,23 @@ class AdaptiveGaussian(TimeIndexedDistribution):
             )
             raise ValueError(message)
         return self._with(mean, np.maximum(variance, self._min_variance))
+
+    def _refit(self, eta: FloatArray, weights: FloatArray, step_size: float) -> Self:
+        r"""The moment refit (CEM): the weighted mean and the spread about the *new* mean.
+
+        Mixing the mean statistics :math:`(\mu, \mu^2 + \sigma^2)` with the
+        weighted moments of the candidates gives, with
+        :math:`\delta = \sum_n w_n (\eta_n - \mu)`, the mean
+        :math:`\mu + \alpha\delta` and the variance
+        :math:`(1 - \alpha)\sigma^2 + \alpha \sum_n w_n (\eta_n - \mu)^2 -
+        \alpha^2 \delta^2`: the natural-gradient step's variance less
+        :math:`\alpha^2\delta^2`. A unit step sets both to the weighted sample
+        moments.
+        """
+        updated = self._update(eta, weights, step_size)
+        shift = updated._mean - self._mean
+        variance = updated._variance - shift**2
+        return self._with(updated._mean, np.maximum(variance, self._min_variance))
 
     def _shift(self, steps: int, time_steps: int) -> Self:
         """Shift mean and variances, re-initialising the tail (see base class)."""

@@ -3,6 +3,7 @@
 import tomllib
 from dataclasses import replace
 
+import numpy as np
 import pytest
 
 from rs3kit.experiments import (
@@ -114,3 +115,23 @@ def test_numpy_values_are_written_as_toml_numbers() -> None:
     assert back.setup.noise == 0.3
     assert type(back.setup.noise) is float
     assert back.setup.steps == 40
+
+
+def test_colored_plans_are_a_setting_of_clipped_open_loop_sampling() -> None:
+    from rs3kit.experiments import make_controller
+    from rs3kit.sampling import colored_noise_covariance
+
+    setup = load_settings("tuned").setup("pendulum", 2.0)
+    assert setup.sampling == "clipped"
+    colored = replace(setup, sampling_beta=2.0)
+    distribution = make_controller(colored)._initial_distribution
+    horizon = colored.horizon
+    expected = colored.sampling_variance * (
+        colored_noise_covariance(horizon, 2.0) + 1e-9 * np.eye(horizon)
+    )
+    np.testing.assert_allclose(distribution._cov, expected, rtol=1e-12)
+    assert read_run_config(run_config_toml(RunConfig(colored))).setup.sampling_beta == 2.0
+    with pytest.raises(ValueError, match="sampling_beta > 0"):
+        replace(colored, sampling="truncated")
+    with pytest.raises(ValueError, match="sampling_beta > 0"):
+        replace(colored, policy="linear_feedback")
