@@ -24,6 +24,7 @@ __all__ = [
     "BeliefScenarios",
     "ControlNoise",
     "GaussianNoiseScenarios",
+    "ParameterScenarios",
     "ScenarioSource",
     "Scenarios",
 ]
@@ -247,6 +248,79 @@ class ControlNoise(GaussianNoiseScenarios):
         if rows is None:  # the same M on every call of a controller: made once
             rows = self._params_rows[m] = np.broadcast_to(self.params, (m, self.params.shape[0]))
         return np.repeat(state[None, :], m, axis=0), rows, None
+
+
+class ParameterScenarios(GaussianNoiseScenarios):
+    """The state is known; the model's parameters are uncertain, with a Gaussian prior.
+
+    Every call draws ``M`` parameter vectors ``params + parameter_std * z``,
+    ``z ~ N(0, I)`` (entries with a zero spread stay at their value), and the
+    control noise of :class:`ControlNoise`: a controller that minimises the
+    CVaR over them plans against the bad parameters too, with no estimator.
+
+    Parameters
+    ----------
+    std : array_like of shape (nu,)
+        Standard deviation of the additive control noise, ``>= 0``.
+    params : array_like of shape (n_params,)
+        The prior mean of the parameters.
+    parameter_std : array_like of shape (n_params,)
+        The prior's standard deviation of each parameter, ``>= 0``.
+    noise_model : {"clipped", "unclipped"}, default "clipped"
+        Where the noise enters (see :class:`ScenarioSource`).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> source = ParameterScenarios([0.1], [1.0, 0.0], [0.0, 0.2])
+    >>> x0, params, _ = source.sample_initial(np.zeros(3), 4, rng=np.random.default_rng(0))
+    >>> params[:, 0].tolist()  # no spread: the value itself
+    [1.0, 1.0, 1.0, 1.0]
+    """
+
+    def __init__(
+        self,
+        std: ArrayLike,
+        params: ArrayLike,
+        parameter_std: ArrayLike,
+        *,
+        noise_model: str = "clipped",
+    ) -> None:
+        self.noise_model = check_noise_model(noise_model)
+        self.std = check_std(std, None, "std")
+        self.params = as_array(params, "params", ndim=1, shape=(None,), min_size=0).copy()
+        check_finite(self.params, "params")
+        self.parameter_std = check_std(parameter_std, self.params.shape[0], "parameter_std")
+
+    def sample_initial(
+        self, state: FloatArray, n_scenarios: int, *, rng: np.random.Generator
+    ) -> tuple[FloatArray, FloatArray, None]:
+        """The known state, and parameters drawn from the prior.
+
+        Parameters
+        ----------
+        state : ndarray of shape (nx,)
+            The current state.
+        n_scenarios : int
+            ``M``.
+        rng : numpy.random.Generator
+            Draws the parameters.
+
+        Returns
+        -------
+        x0 : ndarray of shape (M, nx)
+            ``state`` repeated.
+        params : ndarray of shape (M, n_params)
+            ``params + parameter_std * z``.
+        weights : None
+            Uniform.
+        """
+        check_rng(rng)
+        m = check_positive_int(n_scenarios, "n_scenarios")
+        state = as_array(state, "state", ndim=1, shape=(None,))
+        check_finite(state, "state")
+        z = rng.standard_normal((m, self.params.shape[0]))
+        return np.repeat(state[None, :], m, axis=0), self.params + self.parameter_std * z, None
 
 
 class BeliefScenarios(GaussianNoiseScenarios):
