@@ -188,6 +188,15 @@ class GaussianNoiseScenarios(ScenarioSource):
         return Scenarios(x0=x0, params=params, noise=noise, weights=weights)
 
 
+def _known_state(state: ArrayLike, n_scenarios: int, rng: np.random.Generator) -> FloatArray:
+    """The checked state repeated for ``M`` scenarios ``(M, nx)`` (``rng`` checked too)."""
+    check_rng(rng)
+    m = check_positive_int(n_scenarios, "n_scenarios")
+    known = as_array(state, "state", ndim=1, shape=(None,))
+    check_finite(known, "state")
+    return np.repeat(known[None, :], m, axis=0)
+
+
 class ControlNoise(GaussianNoiseScenarios):
     """The state is known; the applied control gets Gaussian noise ``N(0, std^2)``.
 
@@ -240,14 +249,12 @@ class ControlNoise(GaussianNoiseScenarios):
         weights : None
             Uniform.
         """
-        check_rng(rng)
-        m = check_positive_int(n_scenarios, "n_scenarios")
-        state = as_array(state, "state", ndim=1, shape=(None,))
-        check_finite(state, "state")
+        x0 = _known_state(state, n_scenarios, rng)
+        m = x0.shape[0]
         rows = self._params_rows.get(m)
         if rows is None:  # the same M on every call of a controller: made once
             rows = self._params_rows[m] = np.broadcast_to(self.params, (m, self.params.shape[0]))
-        return np.repeat(state[None, :], m, axis=0), rows, None
+        return x0, rows, None
 
 
 class ParameterScenarios(GaussianNoiseScenarios):
@@ -315,12 +322,9 @@ class ParameterScenarios(GaussianNoiseScenarios):
         weights : None
             Uniform.
         """
-        check_rng(rng)
-        m = check_positive_int(n_scenarios, "n_scenarios")
-        state = as_array(state, "state", ndim=1, shape=(None,))
-        check_finite(state, "state")
-        z = rng.standard_normal((m, self.params.shape[0]))
-        return np.repeat(state[None, :], m, axis=0), self.params + self.parameter_std * z, None
+        x0 = _known_state(state, n_scenarios, rng)
+        z = rng.standard_normal((x0.shape[0], self.params.shape[0]))
+        return x0, self.params + self.parameter_std * z, None
 
 
 class BeliefScenarios(GaussianNoiseScenarios):
