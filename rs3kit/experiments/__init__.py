@@ -6,7 +6,8 @@ controllers as files and :mod:`~rs3kit.experiments.tuning` the Optuna
 studies that find them; :mod:`~rs3kit.experiments.config` the
 configuration of one ``rs3kit run`` as a file;
 :mod:`~rs3kit.experiments.gym_pendulum` RS3 on gymnasium's own
-``Pendulum-v1``; :mod:`~rs3kit.experiments.belief` the
+``Pendulum-v1``; :mod:`~rs3kit.experiments.risk_tasks` tasks where risk
+matters; :mod:`~rs3kit.experiments.belief` the
 belief-space experiments (RS3 on a particle filter's belief);
 :mod:`~rs3kit.experiments.sweep` and :mod:`~rs3kit.experiments.report` the
 Monte-Carlo sweeps on any executor (a process pool, Dask) with a resumable
@@ -59,6 +60,13 @@ from rs3kit.experiments.policies import (
     train_neural_pendulum,
 )
 from rs3kit.experiments.report import ReportRow, summarise, write_report
+from rs3kit.experiments.risk_tasks import (
+    GAP,
+    RiskTask,
+    RiskTaskResult,
+    plant_parameters,
+    run_risk_task,
+)
 from rs3kit.experiments.settings import (
     DEFAULT_SETTINGS,
     PACKAGED,
@@ -102,6 +110,7 @@ from rs3kit.experiments.tuning import (
 __all__ = [
     "BELIEF_SETUPS",
     "DEFAULT_SETTINGS",
+    "GAP",
     "METHODS",
     "PACKAGED",
     "PAPER_TABLE1",
@@ -122,6 +131,8 @@ __all__ = [
     "PendulumV1Result",
     "ReportRow",
     "ResultStore",
+    "RiskTask",
+    "RiskTaskResult",
     "RunConfig",
     "Settings",
     "SweepSummary",
@@ -147,6 +158,7 @@ __all__ = [
     "pendulum_network",
     "pendulum_setup",
     "pendulum_v1_controller",
+    "plant_parameters",
     "read_run_config",
     "reproduce_table1",
     "run_belief",
@@ -154,6 +166,7 @@ __all__ = [
     "run_config_toml",
     "run_episode",
     "run_pendulum_v1",
+    "run_risk_task",
     "run_setup",
     "run_sweep",
     "run_task",
