@@ -17,12 +17,19 @@ from rs3kit._validation import (
     check_noise_model,
     check_positive_int,
 )
-from rs3kit.compile import KernelIteration, Rollout, compile_rollout, kernel_iteration
+from rs3kit.compile import (
+    ConstrainedRollout,
+    KernelIteration,
+    Rollout,
+    compile_rollout,
+    kernel_iteration,
+)
 from rs3kit.costs.base import Cost
 from rs3kit.dynamics.base import Dynamics
 from rs3kit.exceptions import ShapeError
 from rs3kit.policies.base import Policy
 from rs3kit.risk.base import RiskMeasure
+from rs3kit.risk.constraint import RiskConstraint
 from rs3kit.sampling.base import SamplingDistribution, TimeIndexedDistribution
 from rs3kit.scenarios import GaussianNoiseScenarios, ScenarioSource
 from rs3kit.search import (
@@ -137,7 +144,7 @@ class RS3Config:
 
 @dataclass(frozen=True)
 class ActInfo:
-    """Diagnostics of one :meth:`RS3Controller.act` call.
+    r"""Diagnostics of one :meth:`RS3Controller.act` call.
 
     Parameters
     ----------
@@ -150,12 +157,21 @@ class ActInfo:
         not solved).
     solve_time : float
         Wall time of the call in seconds.
+    violation_risk : float
+        With a :class:`~rs3kit.risk.RiskConstraint`: the plan's
+        :math:`h = \mathrm{CVaR}_\beta` of its worst constraint violation on
+        the last iteration's scenarios (``<= 0``: the constraint holds); NaN
+        otherwise or when not solved.
+    multiplier : float
+        With a risk constraint: its multiplier after this solve; NaN otherwise.
     """
 
     solved: bool
     iterations: int
     risk: float
     solve_time: float
+    violation_risk: float = float("nan")
+    multiplier: float = float("nan")
 
 
 class RS3Controller:
@@ -201,6 +217,11 @@ class RS3Controller:
     callback : callable, optional
         Called with a :class:`~rs3kit.search.SearchIteration` after every
         search iteration of every solve.
+    constraint : RiskConstraint, optional
+        Bound the CVaR of each trajectory's worst constraint violation (the
+        cost must declare constraints): every candidate's risk gets the
+        augmented-Lagrangian term of its violation risk, and the multiplier
+        is updated after every solve from the plan's (reset per episode).
 
     Raises
     ------
@@ -251,6 +272,7 @@ class RS3Controller:
         *,
         rollout: Rollout | None = None,
         callback: Callable[[SearchIteration], None] | None = None,
+        constraint: RiskConstraint | None = None,
     ) -> None:
         self.config = RS3Config() if config is None else config
         for name, value, kind in (
@@ -325,6 +347,7 @@ class RS3Controller:
         self.scenarios = scenarios
         self.rollout = rollout
         self.callback = callback
+        self.constraint = _checked_constraint(constraint, rollout)
         self._kernel: KernelIteration | None = None
         if self.config.kernel_sampling and isinstance(scenarios, GaussianNoiseScenarios):
             self._kernel = kernel_iteration(
@@ -333,7 +356,9 @@ class RS3Controller:
                 risk,
                 scenarios.std,
                 per_candidate=not self.config.common_random_numbers,
-                shape=shape,
+                # The kernel's weights see the risks only: with a constraint
+                # the loop weights the augmented values.
+                shape=shape if constraint is None else None,
             )
         search = self.config.search
         first = self.config.first_iterations
@@ -363,6 +388,7 @@ class RS3Controller:
         self.plan_: FloatArray | None = None
         self._since_solve = 0
         self._solves = 0
+        self.multiplier_ = float("nan") if self.constraint is None else self.constraint.multiplier
         self._rng = np.random.default_rng(self.config.seed if seed is None else seed)
 
     def act(self, state: ArrayLike) -> tuple[FloatArray, ActInfo]:
@@ -391,17 +417,18 @@ class RS3Controller:
         start = time.perf_counter()
         x = as_array(state, "state", ndim=1, shape=(self.dynamics.nx,))
         check_finite(x, "state")
-        solved, iterations, risk = False, 0, float("nan")
+        solved, iterations, risk, h = False, 0, float("nan"), float("nan")
         if self.plan_ is None or self._since_solve >= self.config.steps_per_solve:
             if self.plan_ is not None and self.policy.time_indexed:
                 shiftable: TimeIndexedDistribution = self.distribution_  # type: ignore[assignment]
                 self.distribution_ = shiftable.shift(self._since_solve, self.horizon)
-            iterations, risk = self._solve(x)
+            iterations, risk, h = self._solve(x)
             solved = True
             self._since_solve = 0
         control = self.policy.act(x, self._plan(), self._since_solve)
         self._since_solve += 1
-        return control, ActInfo(solved, iterations, risk, time.perf_counter() - start)
+        elapsed = time.perf_counter() - start
+        return control, ActInfo(solved, iterations, risk, elapsed, h, self.multiplier_)
 
     def _plan(self) -> FloatArray:
         """The current plan (set by the first solve)."""
@@ -410,8 +437,8 @@ class RS3Controller:
             raise RuntimeError(message)
         return self.plan_
 
-    def _solve(self, x: FloatArray) -> tuple[int, float]:
-        """Run the search from state ``x``; store the plan; return iterations and risk."""
+    def _solve(self, x: FloatArray) -> tuple[int, float, float]:
+        """Run the search from ``x``; store the plan; return iterations, risk and its ``h``."""
         search = self._search_configs[self._solves == 0]
         # The last iteration's scenarios (x0, params, weights, noise), to score the plan.
         drawn: list[tuple[FloatArray, FloatArray, FloatArray | None, FloatArray]] = []
@@ -429,11 +456,35 @@ class RS3Controller:
         if noise.ndim == 4:
             noise = noise[0]
         if self._kernel is not None:
-            risk = float(self._kernel.score(self.plan_[None], x0, params, weights, noise)[0])
+            risks, violations = self._kernel.evaluate(self.plan_[None], x0, params, weights, noise)
+            risk = float(risks[0])
         else:
-            plan_costs = self.rollout(x0, params, self.policy.blocks(self.plan_[None]), noise)
+            plan_costs, violations = self._costs(x0, params, self.plan_[None], noise)
             risk = float(self.risk(plan_costs, weights)[0])
-        return search.n_iterations, risk
+        h = float("nan")
+        if self.constraint is not None:
+            h = float(self.constraint.violation_risk(violations, weights)[0])
+            self.multiplier_ = self.constraint.next_multiplier(self.multiplier_, h)
+        return search.n_iterations, risk, h
+
+    def _costs(
+        self, x0: FloatArray, params: FloatArray, eta: FloatArray, noise: FloatArray
+    ) -> tuple[FloatArray, FloatArray | None]:
+        """Costs ``(N, M)`` of candidates, and their violations when constrained."""
+        blocks = self.policy.blocks(eta)
+        if self.constraint is None:
+            return self.rollout(x0, params, blocks, noise), None
+        constrained: ConstrainedRollout = self.rollout  # type: ignore[assignment]
+        return constrained.costs_and_violations(x0, params, blocks, noise)
+
+    def _constrained(
+        self, risks: FloatArray, violations: FloatArray | None, weights: FloatArray | None
+    ) -> FloatArray:
+        """The risks plus the constraint's augmented-Lagrangian term (unchanged without one)."""
+        if self.constraint is None or violations is None:
+            return risks
+        h = self.constraint.violation_risk(violations, weights)
+        return risks + self.constraint.augmented(h, self.multiplier_)
 
     def _numpy_draw(
         self, x: FloatArray, drawn: list
@@ -453,10 +504,9 @@ class RS3Controller:
                 n_candidates=None if config.common_random_numbers else config.n_samples,
             )
             drawn[:] = [(scenarios.x0, scenarios.params, scenarios.weights, scenarios.noise)]
-            costs = self.rollout(
-                scenarios.x0, scenarios.params, self.policy.blocks(eta), scenarios.noise
-            )
-            return eta, self.risk(costs, scenarios.weights), None
+            costs, violations = self._costs(scenarios.x0, scenarios.params, eta, scenarios.noise)
+            risks = self.risk(costs, scenarios.weights)
+            return eta, self._constrained(risks, violations, scenarios.weights), None
 
         return draw
 
@@ -480,9 +530,36 @@ class RS3Controller:
                 rng=self._rng,
             )
             drawn[:] = [(x0, params, weights, result.noise)]
+            if self.constraint is not None:
+                risks = self._constrained(result.risks, result.violations, weights)
+                return result.eta, risks, None
             return result.eta, result.risks, result.weights
 
         return draw
+
+
+def _checked_constraint(
+    constraint: RiskConstraint | None, rollout: Rollout
+) -> RiskConstraint | None:
+    """``constraint``, checked against a rollout that must report violations."""
+    if constraint is None:
+        return None
+    if not isinstance(constraint, RiskConstraint):
+        message = f"constraint must be a RiskConstraint, got {type(constraint).__name__}"
+        raise TypeError(message)
+    if not isinstance(rollout, ConstrainedRollout):
+        message = (
+            "a risk constraint needs a rollout that reports constraint violations "
+            f"(costs_and_violations and n_constraints), got {type(rollout).__name__}"
+        )
+        raise TypeError(message)
+    if rollout.n_constraints < 1:
+        message = (
+            "constraint was given but the cost declares no constraints (n_constraints = 0); "
+            "declare them with n_constraints and symbolic_constraints (or _constraints)"
+        )
+        raise ValueError(message)
+    return constraint
 
 
 class PolicyController:

@@ -17,13 +17,14 @@ CasADi function of a model's step, for Jacobians.
 
 from rs3kit.compile.graph import step_function
 from rs3kit.compile.iteration import IterationDraw, KernelIteration, kernel_iteration, normal_box
-from rs3kit.compile.protocol import RecordingRollout, Rollout, RolloutResult
+from rs3kit.compile.protocol import ConstrainedRollout, RecordingRollout, Rollout, RolloutResult
 from rs3kit.compile.rollout import CompiledRollout, CompiledStep, compile_rollout, compile_step
 from rs3kit.compile.stepped import SteppedRollout
 
 __all__ = [
     "CompiledRollout",
     "CompiledStep",
+    "ConstrainedRollout",
     "IterationDraw",
     "KernelIteration",
     "RecordingRollout",

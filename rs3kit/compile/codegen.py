@@ -314,7 +314,7 @@ def rollout_source(
     Parameters
     ----------
     stage : Program
-        Inputs ``(x, eta_t, w, p)``, outputs ``(x_next, l, u)``.
+        Inputs ``(x, eta_t, w, p)``, outputs ``(x_next, l, u, g)``.
     terminal : Program
         Inputs ``(x, p)``, output ``g``.
     vector_math : bool
@@ -335,8 +335,9 @@ def rollout_source(
         ``int rs3_rollout(long N, long M, long T, int threads, const real *x0,
         const real *params, const real *eta, const real *noise,
         long noise_n, long noise_m, real *cost, real *states,
-        real *applied)`` with ``real`` the C type of ``dtype``; ``states`` and
-        ``applied`` may be ``NULL``.
+        real *applied, real *violation)`` with ``real`` the C type of
+        ``dtype``; ``states``, ``applied`` and ``violation`` (the worst value
+        of each constraint, ``(N, M, n_constraints)``) may be ``NULL``.
     """
     precision = PRECISIONS[dtype]
     real = precision.ctype
@@ -360,12 +361,18 @@ def rollout_source(
     skip = [not h for h in hoisted]
     pre, _ = _statements(stage, stage_load, skip, hoisted, "s", precision, trig)
     body, ref = _statements(stage, stage_load, hoisted, hoisted, "s", precision, trig)
-    x_next, running, applied = stage.outputs
+    x_next, running, applied, limits = stage.outputs
+    n_c = len(limits)
     # Every output is read before the state is overwritten: an output node may
     # be a state input itself (a cost l = x[k]).
     body += [f"const {real} xn{i} = {ref(k)};" for i, k in enumerate(x_next)]
     body += [f"UA[{j}][l] = {ref(k)};" for j, k in enumerate(applied)]
     body.append(f"C[l] += {ref(running[0])};")
+    # The worst value of each constraint (a NaN one leaves it: the trajectory
+    # diverged, and its violation becomes +inf below).
+    body += [
+        f"V[{c}][l] = {ref(k)} > V[{c}][l] ? {ref(k)} : V[{c}][l];" for c, k in enumerate(limits)
+    ]
     body += [f"X[{i}][l] = xn{i};" for i in range(nx)]
     chains = CHAINS if len(body) <= INTERLEAVE_MAX_STATEMENTS else 1
 
@@ -380,6 +387,8 @@ def rollout_source(
     final.append(f"C[l] += {final_ref(terminal.outputs[0][0])};")
     # A trajectory that left the floats diverged, whatever its (capped) cost.
     final += [f"if (!isfinite(X[{i}][l])) C[l] = INFINITY;" for i in range(nx)]
+    final += [f"if (!isfinite(C[l])) V[{c}][l] = INFINITY;" for c in range(n_c)]
+    n_v = max(n_c, 1)
     n_hoisted = max(sum(hoisted), 1)
     double = dtype == "float64"
     runtime = RUNTIME if double else ""
@@ -398,13 +407,13 @@ def rollout_source(
 int rs3_rollout(long N, long M, long T, int threads,
                 const {real} *x0, const {real} *params, const {real} *eta,
                 const {real} *noise, long noise_n, long noise_m,
-                {real} *cost, {real} *states, {real} *applied)
+                {real} *cost, {real} *states, {real} *applied, {real} *violation)
 {{
     const long S = N * M;
     const long blocks = (S + L - 1) / L;
     #pragma omp parallel for schedule(dynamic, 4) num_threads(threads)
     for (long b = 0; b < blocks; ++b) {{
-        {real} X[{nx}][L], P[{n_p}][L], UA[{nu}][L], C[L];
+        {real} X[{nx}][L], P[{n_p}][L], UA[{nu}][L], C[L], V[{n_v}][L];
         {index} uoff[L], woff[L];
         long sidx[L];
         {real} H[{n_hoisted}][L];
@@ -418,6 +427,7 @@ int rs3_rollout(long N, long M, long T, int threads,
             for (int i = 0; i < {nx}; ++i) X[i][l] = x0[m * {nx} + i];
             for (int j = 0; j < {n_params}; ++j) P[j][l] = params[m * {n_params} + j];
             C[l] = 0.0;
+            for (int c = 0; c < {n_v}; ++c) V[c][l] = -INFINITY;
         }}
         if (states)
             for (int l = 0; l < valid; ++l)
@@ -441,6 +451,9 @@ int rs3_rollout(long N, long M, long T, int threads,
         for (int l = 0; l < L; ++l) {{
 {_indent(final, 3)}        }}
         for (int l = 0; l < valid; ++l) cost[sidx[l]] = isfinite(C[l]) ? C[l] : INFINITY;
+        if (violation)
+            for (int l = 0; l < valid; ++l)
+                for (int c = 0; c < {n_c}; ++c) violation[sidx[l] * {n_c} + c] = V[c][l];
     }}
     return 0;
 }}
@@ -455,10 +468,10 @@ int rs3_rollout(long N, long M, long T, int threads,
  * number of risks that overflowed to +inf from finite costs. */
 int rs3_evaluate(long N, long M, long T, int threads, const double *x0, const double *params,
                  const double *eta, const double *noise, int per_candidate, double *cost,
-                 int risk, long rank, double level, double *value)
+                 int risk, long rank, double level, double *value, double *violation)
 {{
     rs3_rollout(N, M, T, threads, x0, params, eta, noise, per_candidate ? M : 0, 1,
-                cost, NULL, NULL);
+                cost, NULL, NULL, violation);
     if (risk == RS3_RISK_NONE) return 0;
     return (int)rs3_risk(N, M, risk, rank, level, cost, value, threads);
 }}
@@ -476,7 +489,7 @@ int rs3_iteration(long N, long M, long T, int threads, uint32_t k0, uint32_t k1,
                   const double *upper, const double *first, double *eta,
                   const double *noise_std, int per_candidate, double *noise,
                   double *cost, int risk, long rank, double level, double *value,
-                  double kappa, double *weight, long *weighted)
+                  double kappa, double *weight, long *weighted, double *violation)
 {{
     const long D = T * {block};
     rs3_truncnorm_fill(N, D, k0, k1, 0u, loc, scale, lower, upper, eta, threads);
@@ -484,7 +497,7 @@ int rs3_iteration(long N, long M, long T, int threads, uint32_t k0, uint32_t k1,
     const long noise_count = (per_candidate ? N : 1) * M * T * {nu};
     rs3_normal_fill(noise_count, {nu}, k0, k1, 1u, noise_std, noise, threads);
     const int overflowed = rs3_evaluate(N, M, T, threads, x0, params, eta, noise, per_candidate,
-                                        cost, risk, rank, level, value);
+                                        cost, risk, rank, level, value, violation);
     *weighted = 0;
     if (risk != RS3_RISK_NONE && kappa > 0.0 && overflowed == 0)
         *weighted = rs3_exponential_weights(N, kappa, value, weight);

@@ -388,8 +388,10 @@ def rollout_programs(
     -------
     stage : Program
         Inputs ``(x, eta_t, w, p)`` -- state, the policy's parameters at this
-        step, additive noise, parameters; outputs ``(x_next, l, u)`` with the
-        applied control ``u`` and the stage cost ``l(x, u)``.
+        step, additive noise, parameters; outputs ``(x_next, l, u, g)`` with
+        the applied control ``u``, the stage cost ``l(x, u)`` and the
+        constraints ``g(x_next, u)`` of the state reached
+        ``(n_constraints,)``.
     terminal : Program
         Inputs ``(x, p)``, output the terminal cost ``g(x)``.
 
@@ -420,8 +422,19 @@ def rollout_programs(
                 f"got shape {value.shape}"
             )
             raise ShapeError(message)
+    x_next = ca.SX(dynamics.symbolic_step(x, applied, p))
+    constraints = ca.SX(cost.symbolic_constraints(x_next, applied))
+    n_constraints = cost.n_constraints
+    if constraints.shape != (n_constraints, 1) and not (
+        n_constraints == 0 and constraints.numel() == 0
+    ):
+        message = (
+            f"{type(cost).__name__}.symbolic_constraints must return shape "
+            f"(n_constraints, 1) = ({n_constraints}, 1), got {constraints.shape}"
+        )
+        raise ShapeError(message)
     stage = _function(
-        "stage", [x, v, w, p], [dynamics.symbolic_step(x, applied, p), running, applied]
+        "stage", [x, v, w, p], [x_next, running, applied, ca.densify(constraints)]
     )
     final = _function("terminal", [x, p], [terminal])
     return Program.from_function(stage), Program.from_function(final)

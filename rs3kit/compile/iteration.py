@@ -119,6 +119,9 @@ class IterationDraw(NamedTuple):
     weights : ndarray of shape (N,) or None
         The shape function's normalised weights, when the kernel computed
         them (an :class:`~rs3kit.shape.Exponential` shape).
+    violations : ndarray of shape (N, M, n_constraints)
+        The worst value of each of the cost's constraints along each
+        trajectory (``(N, M, 0)`` without constraints).
     """
 
     eta: FloatArray
@@ -126,6 +129,7 @@ class IterationDraw(NamedTuple):
     risks: FloatArray
     noise: FloatArray
     weights: FloatArray | None
+    violations: FloatArray
 
 
 class _Workspace:
@@ -136,7 +140,14 @@ class _Workspace:
     """
 
     def __init__(
-        self, n: int, m: int, dim: int, nx: int, n_params: int, noise_shape: tuple[int, ...]
+        self,
+        n: int,
+        m: int,
+        dim: int,
+        nx: int,
+        n_params: int,
+        noise_shape: tuple[int, ...],
+        n_constraints: int = 0,
     ) -> None:
         sizes = {"box": 4 * dim, "first": dim, "x0": m * nx, "params": m * n_params}
         self.inputs = np.zeros(sum(sizes.values()))
@@ -151,6 +162,7 @@ class _Workspace:
         self.eta = np.empty((n, dim))
         self.noise = np.empty(noise_shape)
         self.costs = np.empty((n, m))
+        self.violations = np.empty((n, m, n_constraints))
         self.risks = np.empty(n)
         self.moments = np.empty((2, dim))
         self.weights = np.empty(n)
@@ -171,6 +183,7 @@ class _Workspace:
             "risks": self.risks.ctypes.data,
             "weights": self.weights.ctypes.data,
             "weighted": self.weighted.ctypes.data,
+            "violations": self.violations.ctypes.data if n_constraints else None,
             "mean": self.moments.ctypes.data,
             "variance": self.moments.ctypes.data + dim * step,
         }
@@ -236,6 +249,7 @@ class KernelIteration:
             ctypes.c_double,
             pointer,
             pointer,
+            pointer,
         ]
         self._kernel = kernel
         self._kappa = float(shape.kappa) if type(shape) is Exponential else 0.0
@@ -252,6 +266,7 @@ class KernelIteration:
             ctypes.c_int,
             ctypes.c_long,
             ctypes.c_double,
+            pointer,
             pointer,
         ]
         self._evaluate = evaluate
@@ -333,6 +348,7 @@ class KernelIteration:
                 rollout.nx,
                 rollout.dynamics.n_params,
                 (*lead, rollout.horizon, rollout.nu),
+                rollout.n_constraints,
             )
             self._workspaces[key] = workspace
         return workspace
@@ -422,6 +438,7 @@ class KernelIteration:
             self._kappa,
             address["weights"],
             address["weighted"],
+            address["violations"],
         )
         risks = self._finish(work, code, weights, overflowed)
         return IterationDraw(
@@ -430,6 +447,7 @@ class KernelIteration:
             risks=risks,
             noise=work.noise,
             weights=work.weights if work.weighted[0] else None,
+            violations=work.violations,
         )
 
     def score(
@@ -460,6 +478,38 @@ class KernelIteration:
         ndarray of shape (N,)
             The risks (a new array).
         """
+        return self.evaluate(eta, x0, params, weights, noise)[0]
+
+    def evaluate(
+        self,
+        eta: FloatArray,
+        x0: FloatArray,
+        params: FloatArray,
+        weights: FloatArray | None,
+        noise: FloatArray,
+    ) -> tuple[FloatArray, FloatArray]:
+        """The risks and constraint violations of given candidates on given scenarios.
+
+        Parameters
+        ----------
+        eta : ndarray of shape (N, D)
+            Candidates (finite).
+        x0 : ndarray of shape (M, nx)
+            Initial states.
+        params : ndarray of shape (M, n_params)
+            Model parameters.
+        weights : ndarray of shape (M,) or None
+            Scenario probabilities.
+        noise : ndarray of shape (M, T, nu) or (N, M, T, nu)
+            The control noise, shared or per candidate.
+
+        Returns
+        -------
+        risks : ndarray of shape (N,)
+            The risks (a new array).
+        violations : ndarray of shape (N, M, n_constraints)
+            The worst value of each constraint along each trajectory (a new array).
+        """
         n, dim = eta.shape
         m = x0.shape[0]
         work = self._workspace(n, m, dim)
@@ -485,8 +535,10 @@ class KernelIteration:
             self._rank(m),
             self._gamma,
             address["risks"],
+            address["violations"],
         )
-        return self._finish(work, code, weights, overflowed).copy()
+        risks = self._finish(work, code, weights, overflowed).copy()
+        return risks, work.violations.copy()
 
     def _set_scenarios(self, work: _Workspace, x0: FloatArray, params: FloatArray) -> None:
         """Copy the scenarios into the workspace, checking them as a rollout does.

@@ -94,7 +94,7 @@ def numpy_rollout(
     *,
     shared_noise: bool,
     record: bool,
-) -> tuple[FloatArray, FloatArray | None, FloatArray | None]:
+) -> tuple[FloatArray, FloatArray | None, FloatArray | None, FloatArray]:
     """Roll out ``N x M`` trajectories.
 
     Parameters
@@ -124,6 +124,9 @@ def numpy_rollout(
         The states, when recorded.
     applied : ndarray of shape (N, M, T, nu) or None
         The applied controls, when recorded.
+    violations : ndarray of shape (N, M, n_constraints)
+        The worst value of each constraint over the states reached
+        (``+inf`` where the trajectory diverged).
     """
     n, horizon, _ = controls.shape
     nu = noise.shape[-1]
@@ -134,6 +137,7 @@ def numpy_rollout(
     constant = stage.constant_in_loop((0, 1, 2))
     hoisted: dict[int, FloatArray] | None = None
     total = np.zeros(size)
+    worst = np.full((size, len(stage.outputs[3])), -np.inf)
     states = np.empty((size, horizon + 1, nx)) if record else None
     applied = np.empty((size, horizon, nu)) if record else None
     if states is not None:
@@ -141,11 +145,12 @@ def numpy_rollout(
     for t in range(horizon):
         v = np.repeat(controls[:, t], m, axis=0)
         w = np.tile(noise[:, t], (n, 1)) if shared_noise else noise[:, :, t].reshape(size, nu)
-        (x, running, u), values = evaluate(stage, [x, v, w, p], hoisted)
+        (x, running, u, limits), values = evaluate(stage, [x, v, w, p], hoisted)
         if hoisted is None:
             hoisted = {i: values[i] for i, c in enumerate(constant) if c}
         with np.errstate(all="ignore"):
             total = total + running[:, 0]
+        worst = np.where(limits > worst, limits, worst)  # as the kernel: NaN leaves it
         if states is not None and applied is not None:
             states[:, t + 1] = x
             applied[:, t] = u
@@ -154,6 +159,12 @@ def numpy_rollout(
         total = total + final
     diverged = ~np.isfinite(total) | ~np.isfinite(x).all(axis=1)
     costs = np.where(diverged, np.inf, total).reshape(n, m)
+    violations = np.where(diverged[:, None], np.inf, worst).reshape(n, m, -1)
     if states is None or applied is None:
-        return costs, None, None
-    return costs, states.reshape(n, m, horizon + 1, nx), applied.reshape(n, m, horizon, nu)
+        return costs, None, None, violations
+    return (
+        costs,
+        states.reshape(n, m, horizon + 1, nx),
+        applied.reshape(n, m, horizon, nu),
+        violations,
+    )

@@ -8,7 +8,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["RecordingRollout", "Rollout", "RolloutResult"]
+__all__ = ["ConstrainedRollout", "RecordingRollout", "Rollout", "RolloutResult"]
 
 FloatArray = NDArray[np.float64]
 
@@ -25,11 +25,15 @@ class RolloutResult:
         States, the initial ones first.
     controls : ndarray of shape (N, M, T, nu)
         The applied controls: planned plus noise, clipped to the bounds.
+    violations : ndarray of shape (N, M, n_constraints)
+        The worst value of each of the cost's constraints along each
+        trajectory (``(N, M, 0)`` for a cost without constraints).
     """
 
     costs: FloatArray
     states: FloatArray
     controls: FloatArray
+    violations: FloatArray
 
 
 @runtime_checkable
@@ -136,5 +140,55 @@ class RecordingRollout(Rollout, Protocol):
         RolloutResult
             Costs ``(N, M)``, states ``(N, M, T + 1, nx)`` and applied
             controls ``(N, M, T, nu)``.
+        """
+        ...  # pragma: no cover - a protocol
+
+
+@runtime_checkable
+class ConstrainedRollout(Rollout, Protocol):
+    """A :class:`Rollout` that also reports each trajectory's worst constraint values.
+
+    Both built-ins are; :class:`~rs3kit.RS3Controller` needs one for a
+    :class:`~rs3kit.risk.RiskConstraint`.
+
+    Parameters
+    ----------
+    *args, **kwargs
+        Protocols take no construction arguments of their own.
+
+    Attributes
+    ----------
+    n_constraints : int
+        The number of constraints of the cost.
+    """
+
+    n_constraints: int
+
+    def costs_and_violations(
+        self,
+        x0: ArrayLike,
+        params: ArrayLike | None,
+        blocks: ArrayLike,
+        noise: ArrayLike | None = None,
+    ) -> tuple[FloatArray, FloatArray]:
+        """Trajectory costs and the worst value of each constraint along each trajectory.
+
+        Parameters
+        ----------
+        x0 : array_like of shape (M, nx)
+            Initial state of each scenario.
+        params : array_like of shape (M, n_params) or None
+            Model parameters of each scenario (``None``: nominal).
+        blocks : array_like of shape (N, T, block_size)
+            Each candidate's policy parameters.
+        noise : array_like of shape (M, T, nu) or (N, M, T, nu), optional
+            Additive control noise.
+
+        Returns
+        -------
+        costs : ndarray of shape (N, M)
+            The trajectory costs.
+        violations : ndarray of shape (N, M, n_constraints)
+            ``max_t g_c(x_(t+1), u_t)`` per constraint (``+inf``: diverged).
         """
         ...  # pragma: no cover - a protocol

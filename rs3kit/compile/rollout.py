@@ -214,8 +214,12 @@ class BatchedRollout(ABC):
         noise: ArrayLike | None,
         *,
         record: bool,
-    ) -> tuple[FloatArray, FloatArray | None, FloatArray | None]:
-        """Validate and run; return costs and, when recording, states and controls."""
+    ) -> tuple[FloatArray, FloatArray | None, FloatArray | None, FloatArray]:
+        """Validate and run; return costs, when recording states and controls, and violations.
+
+        The violations are ``(N, M, n_constraints)``: each trajectory's worst
+        value of each of the cost's constraints (``+inf`` if it diverged).
+        """
 
     def __call__(
         self,
@@ -256,6 +260,43 @@ class BatchedRollout(ABC):
         """
         return self._run(x0, params, controls, noise, record=False)[0]
 
+    @property
+    def n_constraints(self) -> int:
+        """The number of constraints of the cost (``cost.n_constraints``)."""
+        return int(self.cost.n_constraints)
+
+    def costs_and_violations(
+        self,
+        x0: ArrayLike,
+        params: ArrayLike | None,
+        controls: ArrayLike,
+        noise: ArrayLike | None = None,
+    ) -> tuple[FloatArray, FloatArray]:
+        r"""Trajectory costs and the worst value of each constraint along each trajectory.
+
+        Parameters
+        ----------
+        x0 : array_like of shape (M, nx)
+            Initial state of each scenario.
+        params : array_like of shape (M, n_params) or None
+            Model parameters of each scenario (``None``: nominal).
+        controls : array_like of shape (N, T, block_size)
+            Each candidate's policy parameters (see :meth:`__call__`).
+        noise : array_like of shape (M, T, nu) or (N, M, T, nu), optional
+            Additive control noise (see :meth:`__call__`).
+
+        Returns
+        -------
+        costs : ndarray of shape (N, M)
+            As :meth:`__call__`.
+        violations : ndarray of shape (N, M, n_constraints)
+            :math:`\max_{t=0}^{T-1} g_c(x_{t+1}, u_t)` for each of the cost's
+            constraints (positive: violated somewhere); ``+inf`` where the
+            trajectory diverged.
+        """
+        costs, _, _, violations = self._run(x0, params, controls, noise, record=False)
+        return costs, violations
+
     def trajectories(
         self,
         x0: ArrayLike,
@@ -282,11 +323,11 @@ class BatchedRollout(ABC):
             Costs ``(N, M)``, states ``(N, M, T + 1, nx)`` and applied
             controls ``(N, M, T, nu)``.
         """
-        costs, states, applied = self._run(x0, params, controls, noise, record=True)
+        costs, states, applied, violations = self._run(x0, params, controls, noise, record=True)
         if states is None or applied is None:
             message = "the backend did not record the trajectories"
             raise RuntimeError(message)
-        return RolloutResult(costs=costs, states=states, controls=applied)
+        return RolloutResult(costs=costs, states=states, controls=applied, violations=violations)
 
 
 class CompiledRollout(BatchedRollout):
@@ -368,7 +409,7 @@ class CompiledRollout(BatchedRollout):
                 *([ctypes.c_void_p] * 4),
                 ctypes.c_long,
                 ctypes.c_long,
-                *([ctypes.c_void_p] * 3),
+                *([ctypes.c_void_p] * 4),
             ]
             self._kernel = kernel
 
@@ -393,8 +434,8 @@ class CompiledRollout(BatchedRollout):
         noise: ArrayLike | None,
         *,
         record: bool,
-    ) -> tuple[FloatArray, FloatArray | None, FloatArray | None]:
-        """Run the backend; return costs and, when recording, states and controls."""
+    ) -> tuple[FloatArray, FloatArray | None, FloatArray | None, FloatArray]:
+        """Run the backend; return costs, states and controls (when recording), violations."""
         x0_c, params_c, controls_c, noise_c = self._inputs(x0, params, controls, noise)
         n, horizon, _ = controls_c.shape
         nu = self.dynamics.nu
@@ -431,6 +472,8 @@ class CompiledRollout(BatchedRollout):
         costs = np.empty((n, m), dtype=real)
         states = np.empty((n, m, horizon + 1, nx), dtype=real) if record else None
         applied = np.empty((n, m, horizon, nu), dtype=real) if record else None
+        n_c = self.n_constraints
+        violations = np.empty((n, m, n_c), dtype=real)
         self._kernel(
             n,
             m,
@@ -442,12 +485,14 @@ class CompiledRollout(BatchedRollout):
             costs.ctypes.data,
             None if states is None else states.ctypes.data,
             None if applied is None else applied.ctypes.data,
+            violations.ctypes.data if n_c else None,
         )
         if real != np.float64:
             costs = costs.astype(np.float64)
             states = None if states is None else states.astype(np.float64)
             applied = None if applied is None else applied.astype(np.float64)
-        return costs, states, applied
+            violations = violations.astype(np.float64)
+        return costs, states, applied, violations
 
     def __repr__(self) -> str:
         """Summarise the rollout."""

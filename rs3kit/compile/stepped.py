@@ -108,7 +108,7 @@ class SteppedRollout(BatchedRollout):
         noise: ArrayLike | None,
         *,
         record: bool,
-    ) -> tuple[FloatArray, FloatArray | None, FloatArray | None]:
+    ) -> tuple[FloatArray, FloatArray | None, FloatArray | None, FloatArray]:
         """Step the policy, the noise, the clip, the cost and the model through the horizon."""
         x0_c, params_c, controls_c, noise_c = self._inputs(x0, params, controls, noise)
         d, policy = self.dynamics, self.policy
@@ -122,6 +122,8 @@ class SteppedRollout(BatchedRollout):
         lower, upper = d.control_lower, d.control_upper
         unclipped = self.noise_model == "unclipped"
         total = np.zeros(rows)
+        n_c = self.n_constraints
+        worst = np.full((rows, n_c), -np.inf)
         states = np.empty((n, m, horizon + 1, d.nx)) if record else None
         applied_all = np.empty((n, m, horizon, d.nu)) if record else None
         if states is not None:
@@ -144,6 +146,10 @@ class SteppedRollout(BatchedRollout):
                 total += self._checked(running, (rows,), self.cost, "_running")
                 moved = self._advance(flat, applied, p)
                 x = self._checked(moved, (rows, d.nx), d, "_step").reshape(n, m, d.nx)
+                if n_c:
+                    limits = self.cost._constraints(x.reshape(rows, d.nx), applied)
+                    limits = self._checked(limits, (rows, n_c), self.cost, "_constraints")
+                    worst = np.where(limits > worst, limits, worst)
                 if states is not None and applied_all is not None:
                     states[:, :, t + 1] = x
                     applied_all[:, :, t] = applied.reshape(n, m, d.nu)
@@ -151,7 +157,8 @@ class SteppedRollout(BatchedRollout):
             total += self._checked(self.cost._terminal(flat), (rows,), self.cost, "_terminal")
         diverged = ~np.isfinite(total) | ~np.isfinite(flat).all(axis=1)
         costs = np.where(diverged, np.inf, total).reshape(n, m)
-        return costs, states, applied_all
+        violations = np.where(diverged[:, None], np.inf, worst).reshape(n, m, n_c)
+        return costs, states, applied_all, violations
 
     @staticmethod
     def _checked(value: ArrayLike, shape: tuple[int, ...], owner: object, what: str) -> FloatArray:

@@ -34,6 +34,14 @@ class Cost(ABC):
     control (after noise and clipping). Numeric rollouts sum these in
     Python, one call per time step over all ``N x M`` trajectories; a
     rollout whose cost is not finite (a diverged trajectory) costs ``+inf``.
+
+    A cost may also declare ``n_constraints`` constraints
+    :math:`g(x, u) \le 0` (``_constraints(x (B, nx), u (B, nu)) -> (B,
+    n_constraints)``). Rollouts evaluate them at every state a trajectory
+    reaches, with the control that reached it (:math:`g(x_{t+1}, u_t)`,
+    ``t = 0, ..., T - 1``; the initial state is given, not planned) and
+    return each trajectory's worst value :math:`\max_t g_c` per constraint;
+    :class:`~rs3kit.risk.RiskConstraint` bounds its CVaR.
     A cost written in CasADi derives from :class:`~rs3kit.costs.SymbolicCost`
     instead, which the compile layer fuses into its kernels and which is
     evaluated numerically too.
@@ -53,6 +61,9 @@ class Cost(ABC):
     (4, 3)
     """
 
+    #: The number of constraints ``g(x, u) <= 0`` the cost declares.
+    n_constraints: int = 0
+
     @abstractmethod
     def _running(self, x: FloatArray, u: FloatArray) -> FloatArray:
         """The stage cost of validated rows: ``(B, nx), (B, nu) -> (B,)``."""
@@ -60,6 +71,55 @@ class Cost(ABC):
     @abstractmethod
     def _terminal(self, x: FloatArray) -> FloatArray:
         """The terminal cost of validated rows: ``(B, nx) -> (B,)``."""
+
+    def _constraints(self, x: FloatArray, u: FloatArray) -> FloatArray:
+        """The constraint values of validated rows: ``(B, nx), (B, nu) -> (B, n_constraints)``."""
+        return np.zeros((x.shape[0], 0))
+
+    def _pair(self, x: ArrayLike, u: ArrayLike) -> tuple[FloatArray, FloatArray, tuple[int, ...]]:
+        """``x`` and ``u`` as ``(B, nx)`` and ``(B, nu)`` rows, and their leading axes."""
+        states, controls = _batch(x, "x"), _batch(u, "u")
+        lead = states.shape[:-1]
+        if controls.shape[:-1] != lead:
+            message = f"x {states.shape} and u {controls.shape} must have the same leading axes"
+            raise ShapeError(message)
+        size = int(np.prod(lead))
+        return (
+            states.reshape(size, states.shape[-1]),
+            controls.reshape(size, controls.shape[-1]),
+            lead,
+        )
+
+    def constraints(self, x: ArrayLike, u: ArrayLike) -> FloatArray:
+        """The constraint values :math:`g(x, u)` of a batch (``<= 0``: satisfied).
+
+        Parameters
+        ----------
+        x : array_like of shape (..., nx)
+            States (in a rollout: the state reached).
+        u : array_like of shape (..., nu)
+            Applied controls (in a rollout: the control that reached it).
+
+        Returns
+        -------
+        ndarray of shape (..., n_constraints)
+            One value per constraint; positive where it is violated.
+
+        Raises
+        ------
+        ShapeError
+            If the leading axes differ or the cost returns the wrong shape.
+        """
+        states, controls, lead = self._pair(x, u)
+        values = np.asarray(self._constraints(states, controls), dtype=np.float64)
+        expected = (states.shape[0], self.n_constraints)
+        if values.shape != expected:
+            message = (
+                f"{type(self).__name__}._constraints returned shape {values.shape}, "
+                f"expected {expected}"
+            )
+            raise ShapeError(message)
+        return values.reshape(*lead, self.n_constraints)
 
     def running(self, x: ArrayLike, u: ArrayLike) -> FloatArray:
         """The stage cost :math:`l(x, u)` of a batch.
@@ -81,16 +141,9 @@ class Cost(ABC):
         ShapeError
             If the leading axes differ or the cost returns the wrong shape.
         """
-        states, controls = _batch(x, "x"), _batch(u, "u")
-        lead = states.shape[:-1]
-        if controls.shape[:-1] != lead:
-            message = f"x {states.shape} and u {controls.shape} must have the same leading axes"
-            raise ShapeError(message)
-        size = int(np.prod(lead))
-        values = self._running(
-            states.reshape(size, states.shape[-1]), controls.reshape(size, controls.shape[-1])
-        )
-        return self._checked(values, size, "_running").reshape(lead)
+        states, controls, lead = self._pair(x, u)
+        values = self._running(states, controls)
+        return self._checked(values, states.shape[0], "_running").reshape(lead)
 
     def terminal(self, x: ArrayLike) -> FloatArray:
         """The terminal cost :math:`g(x)` of a batch.

@@ -26,8 +26,10 @@ class ObstacleCost(SymbolicCost):
         \qquad g(x) = q_f \lVert p - p_{goal} \rVert^2 .
 
     The penalty is the squared depth inside the obstacle grown by the margin
-    ``m``; :meth:`violation` gives the depth itself (positive inside, the
-    collision indicator's ``g(x) <= 0`` constraint) and :meth:`collided`
+    ``m``; :meth:`violation` gives the depth itself (positive inside), which
+    the cost declares as its ``K`` constraints :math:`g_k(x) = r_k - \lVert
+    p - c_k \rVert \le 0` (:meth:`symbolic_constraints`, so rollouts
+    return each trajectory's deepest intrusion), and :meth:`collided`
     whether an episode ever entered an obstacle.
 
     Parameters
@@ -107,6 +109,7 @@ class ObstacleCost(SymbolicCost):
         self.collision_weight = float(collision_weight)
         self.terminal_weight = float(terminal_weight)
         self.margin = float(margin)
+        self.n_constraints = int(self.obstacles.shape[0])
 
     def _position(self, x: ca.SX) -> ca.SX:
         return ca.vertcat(x[self.position[0]], x[self.position[1]])
@@ -149,6 +152,32 @@ class ObstacleCost(SymbolicCost):
             ``g(x)``.
         """
         return self.terminal_weight * ca.sumsqr(self._position(x) - self.goal)
+
+    def symbolic_constraints(self, x: ca.SX, u: ca.SX) -> ca.SX:
+        """The depth inside each obstacle, ``r_k - ||p - c_k||`` (the margin not included).
+
+        Parameters
+        ----------
+        x : casadi.SX of shape (nx, 1)
+            Symbolic state.
+        u : casadi.SX of shape (nu, 1)
+            Symbolic applied control (unused).
+
+        Returns
+        -------
+        casadi.SX of shape (K, 1)
+            ``g_k(x) <= 0`` outside obstacle ``k``.
+        """
+        p = self._position(x)
+        depths = [
+            radius - ca.sqrt((p[0] - cx) ** 2 + (p[1] - cy) ** 2)
+            for cx, cy, radius in self.obstacles
+        ]
+        return ca.vertcat(*depths) if depths else ca.SX(0, 1)
+
+    def _constraints(self, x: FloatArray, u: FloatArray) -> FloatArray:
+        """:meth:`violation` of ``(B, nx)`` rows: ``(B, K)``."""
+        return self.violation(x)
 
     def violation(self, states: ArrayLike) -> FloatArray:
         """How deep each state is inside each obstacle (negative: outside).

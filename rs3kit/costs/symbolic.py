@@ -28,6 +28,9 @@ class SymbolicCost(Cost):
     the rollout kernel; the numeric ``_running`` and ``_terminal`` evaluate
     the same expressions through CasADi, once per batch (override them with
     numpy for speed, as :class:`~rs3kit.costs.QuadraticCost` does).
+    Constraints are declared by setting ``n_constraints`` and returning
+    them from :meth:`symbolic_constraints`; the kernels track each
+    trajectory's worst value of each.
 
     Examples
     --------
@@ -75,31 +78,54 @@ class SymbolicCost(Cost):
             The terminal cost.
         """
 
-    def _function(self, nx: int, nu: int | None, batch: int) -> ca.Function:
-        """The stage (``nu`` given) or terminal term mapped over ``batch`` rows, built once."""
-        cache: dict[tuple[int, int | None], ca.Function] = self.__dict__.setdefault(
+    def symbolic_constraints(self, x: ca.SX, u: ca.SX) -> ca.SX:
+        r"""The constraints :math:`g(x, u) \le 0` in CasADi (none by default).
+
+        Parameters
+        ----------
+        x : casadi.SX of shape (nx, 1)
+            Symbolic state (in a rollout: the state reached).
+        u : casadi.SX of shape (nu, 1)
+            Symbolic applied control (the control that reached it).
+
+        Returns
+        -------
+        casadi.SX of shape (n_constraints, 1)
+            One expression per constraint, positive where it is violated.
+        """
+        return ca.SX(0, 1)
+
+    def _function(
+        self, nx: int, nu: int | None, batch: int, constraints: bool = False
+    ) -> ca.Function:
+        """The stage (``nu`` given), terminal or constraint terms of ``batch`` rows, cached."""
+        cache: dict[tuple[int, int | None, bool], ca.Function] = self.__dict__.setdefault(
             "_numeric_functions", {}
         )
-        maps: dict[tuple[int, int | None, int], ca.Function] = self.__dict__.setdefault(
+        maps: dict[tuple[int, int | None, bool, int], ca.Function] = self.__dict__.setdefault(
             "_numeric_maps", {}
         )
-        if (nx, nu) not in cache:
+        key = (nx, nu, constraints)
+        if key not in cache:
             x = ca.SX.sym("x", nx)
             if nu is None:
                 name, inputs, value = "symbolic_terminal", [x], self.symbolic_terminal(x)
             else:
                 u = ca.SX.sym("u", nu)
-                name, inputs, value = "symbolic_running", [x, u], self.symbolic_running(x, u)
+                name = "symbolic_constraints" if constraints else "symbolic_running"
+                inputs, value = [x, u], getattr(self, name)(x, u)
             value = ca.SX(value)
-            if value.shape != (1, 1):
-                message = f"{type(self).__name__}.{name} must return a scalar, got {value.shape}"
+            expected = (self.n_constraints, 1) if constraints else (1, 1)
+            if value.shape != expected and not (constraints and value.numel() == 0 == expected[0]):
+                what = f"shape (n_constraints, 1) = {expected}" if constraints else "a scalar"
+                message = f"{type(self).__name__}.{name} must return {what}, got {value.shape}"
                 raise ShapeError(message)
-            cache[(nx, nu)] = ca.Function(name, inputs, [value])
-        if (nx, nu, batch) not in maps:
+            cache[key] = ca.Function(name, inputs, [ca.densify(value)])
+        if (*key, batch) not in maps:
             if len(maps) >= _MAPS_KEPT:
                 maps.clear()
-            maps[(nx, nu, batch)] = cache[(nx, nu)].map(batch)
-        return maps[(nx, nu, batch)]
+            maps[(*key, batch)] = cache[key].map(batch)
+        return maps[(*key, batch)]
 
     def _running(self, x: FloatArray, u: FloatArray) -> FloatArray:
         """Evaluate :meth:`symbolic_running` on ``(B, nx), (B, nu)`` rows."""
@@ -107,6 +133,14 @@ class SymbolicCost(Cost):
             return np.empty(0)
         function = self._function(x.shape[1], u.shape[1], x.shape[0])
         return np.asarray(function(x.T, u.T), dtype=np.float64).reshape(-1)
+
+    def _constraints(self, x: FloatArray, u: FloatArray) -> FloatArray:
+        """Evaluate :meth:`symbolic_constraints` on ``(B, nx), (B, nu)`` rows."""
+        if x.shape[0] == 0 or self.n_constraints == 0:
+            return np.zeros((x.shape[0], self.n_constraints))
+        function = self._function(x.shape[1], u.shape[1], x.shape[0], constraints=True)
+        values = np.asarray(function(x.T, u.T), dtype=np.float64)
+        return values.reshape(self.n_constraints, x.shape[0]).T
 
     def _terminal(self, x: FloatArray) -> FloatArray:
         """Evaluate :meth:`symbolic_terminal` on ``(B, nx)`` rows."""
