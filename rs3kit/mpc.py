@@ -30,13 +30,15 @@ from rs3kit.exceptions import ShapeError
 from rs3kit.policies.base import Policy
 from rs3kit.risk.base import RiskMeasure
 from rs3kit.risk.constraint import RiskConstraint
-from rs3kit.sampling.base import SamplingDistribution, TimeIndexedDistribution
+from rs3kit.sampling.base import SamplingDistribution, TimeIndexedDistribution, shift_blocks
 from rs3kit.scenarios import GaussianNoiseScenarios, ScenarioSource
 from rs3kit.search import (
     ConstantSchedule,
     SearchConfig,
     SearchIteration,
     StepSchedule,
+    _Draw,
+    candidates,
     search_loop,
 )
 from rs3kit.shape.base import ShapeFunction
@@ -96,6 +98,15 @@ class RS3Config:
     update : {"natural_gradient", "refit"}, default "natural_gradient"
         The distribution's update (see :class:`~rs3kit.search.SearchConfig`):
         RS3's natural-gradient step, or the moment refit of CEM.
+    sample_decay : float, default 1.0
+        iCEM's decaying sample count (see :class:`~rs3kit.search.SearchConfig`).
+    min_samples : int, default 2
+        Its floor.
+    keep_elites : int, default 0
+        iCEM's elite carry-over: the best candidates of each iteration join
+        the next one's, and the last solve's, shifted by the steps applied
+        (the tail refilled from the initial distribution's mean), join the
+        next solve's first iteration.
 
     Examples
     --------
@@ -115,6 +126,9 @@ class RS3Config:
     kernel_sampling: bool = True
     seed: int = 0
     update: str = "natural_gradient"
+    sample_decay: float = 1.0
+    min_samples: int = 2
+    keep_elites: int = 0
 
     def __post_init__(self) -> None:
         """Validate the settings (the search ones as :class:`SearchConfig` does)."""
@@ -139,6 +153,9 @@ class RS3Config:
             polyak_from=self.polyak_from,
             include_mean=self.include_mean,
             update=self.update,
+            sample_decay=self.sample_decay,
+            min_samples=self.min_samples,
+            keep_elites=self.keep_elites,
         )
 
 
@@ -388,6 +405,7 @@ class RS3Controller:
         self.plan_: FloatArray | None = None
         self._since_solve = 0
         self._solves = 0
+        self._elites = np.empty((0, self.policy.dim))
         self.multiplier_ = float("nan") if self.constraint is None else self.constraint.multiplier
         self._rng = np.random.default_rng(self.config.seed if seed is None else seed)
 
@@ -422,6 +440,7 @@ class RS3Controller:
             if self.plan_ is not None and self.policy.time_indexed:
                 shiftable: TimeIndexedDistribution = self.distribution_  # type: ignore[assignment]
                 self.distribution_ = shiftable.shift(self._since_solve, self.horizon)
+                self._elites = self._shifted_elites(self._since_solve)
             iterations, risk, h = self._solve(x)
             solved = True
             self._since_solve = 0
@@ -446,7 +465,15 @@ class RS3Controller:
             draw = self._kernel_draw(x, drawn)
         else:
             draw = self._numpy_draw(x, drawn)
-        result = search_loop(self.distribution_, draw, self.shape, search, callback=self.callback)
+        result = search_loop(
+            self.distribution_,
+            draw,
+            self.shape,
+            search,
+            callback=self.callback,
+            carried=self._elites,
+        )
+        self._elites = result.elites
         if self._kernel is not None:
             self._kernel.cache_moments(result.averaged)
         self.distribution_ = result.averaged
@@ -467,6 +494,15 @@ class RS3Controller:
             self.multiplier_ = self.constraint.next_multiplier(self.multiplier_, h)
         return search.n_iterations, risk, h
 
+    def _shifted_elites(self, steps: int) -> FloatArray:
+        """The last solve's elites with ``steps`` blocks dropped and the tail refilled."""
+        if self._elites.shape[0] == 0:
+            return self._elites
+        initial = self._initial_distribution.mean
+        return np.stack(
+            [shift_blocks(elite, initial, steps, self.horizon) for elite in self._elites]
+        )
+
     def _costs(
         self, x0: FloatArray, params: FloatArray, eta: FloatArray, noise: FloatArray
     ) -> tuple[FloatArray, FloatArray | None]:
@@ -486,22 +522,20 @@ class RS3Controller:
         h = self.constraint.violation_risk(violations, weights)
         return risks + self.constraint.augmented(h, self.multiplier_)
 
-    def _numpy_draw(
-        self, x: FloatArray, drawn: list
-    ) -> Callable[[SamplingDistribution], tuple[FloatArray, FloatArray, FloatArray | None]]:
+    def _numpy_draw(self, x: FloatArray, drawn: list) -> _Draw:
         """Draw with numpy: the distribution's sampler, the source's scenarios, the rollout."""
         config = self.config
 
-        def draw(current: SamplingDistribution) -> tuple[FloatArray, FloatArray, FloatArray | None]:
-            eta = current.sample(config.n_samples, rng=self._rng)
-            if config.include_mean:
-                eta[0] = current.mean
+        def draw(
+            current: SamplingDistribution, n: int, carried: FloatArray
+        ) -> tuple[FloatArray, FloatArray, FloatArray | None]:
+            eta = candidates(current, n, carried, include_mean=config.include_mean, rng=self._rng)
             scenarios = self.scenarios.sample(
                 x,
                 config.n_scenarios,
                 self.horizon,
                 rng=self._rng,
-                n_candidates=None if config.common_random_numbers else config.n_samples,
+                n_candidates=None if config.common_random_numbers else n,
             )
             drawn[:] = [(scenarios.x0, scenarios.params, scenarios.weights, scenarios.noise)]
             costs, violations = self._costs(scenarios.x0, scenarios.params, eta, scenarios.noise)
@@ -510,24 +544,25 @@ class RS3Controller:
 
         return draw
 
-    def _kernel_draw(
-        self, x: FloatArray, drawn: list
-    ) -> Callable[[SamplingDistribution], tuple[FloatArray, FloatArray, FloatArray | None]]:
+    def _kernel_draw(self, x: FloatArray, drawn: list) -> _Draw:
         """Draw in the kernel: only the initial conditions come from numpy."""
         config = self.config
         kernel: KernelIteration = self._kernel  # type: ignore[assignment]
         source: GaussianNoiseScenarios = self.scenarios  # type: ignore[assignment]
 
-        def draw(current: SamplingDistribution) -> tuple[FloatArray, FloatArray, FloatArray | None]:
+        def draw(
+            current: SamplingDistribution, n: int, carried: FloatArray
+        ) -> tuple[FloatArray, FloatArray, FloatArray | None]:
             x0, params, weights = source.sample_initial(x, config.n_scenarios, rng=self._rng)
             result = kernel(
                 current,
-                config.n_samples,
+                n,
                 x0,
                 params,
                 weights,
                 include_mean=config.include_mean,
                 rng=self._rng,
+                carried=carried,
             )
             drawn[:] = [(x0, params, weights, result.noise)]
             if self.constraint is not None:

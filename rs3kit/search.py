@@ -52,6 +52,7 @@ __all__ = [
     "SearchResult",
     "StepSchedule",
     "StochasticSearch",
+    "candidates",
     "polyak_average",
     "run_search",
     "search_loop",
@@ -297,11 +298,24 @@ class SearchConfig:
         :class:`~rs3kit.shape.Elite` weights and ``alpha = 1`` this is the
         cross-entropy method). The refit needs a family with closed-form
         moments (``distribution.can_refit``: Gaussian, AdaptiveGaussian).
+    sample_decay : float, default 1.0
+        :math:`\gamma \ge 1`: iteration ``k`` draws
+        :math:`N_k = \max(\lceil N \gamma^{-k} \rceil, N_{min})` candidates
+        (iCEM's decaying sample count; ``1`` keeps ``N``).
+    min_samples : int, default 2
+        :math:`N_{min}`, the floor of the decaying count.
+    keep_elites : int, default 0
+        Carry the ``keep_elites`` lowest-risk candidates of every iteration
+        into the next one's candidates, re-scored on its scenarios (iCEM's
+        elite carry-over); the MPC also carries the last solve's, shifted,
+        into the next solve.
 
     Examples
     --------
     >>> SearchConfig(n_samples=128, n_iterations=20, polyak_from=0.5).n_samples
     128
+    >>> SearchConfig(n_samples=100, n_iterations=4, sample_decay=2.0).sample_counts
+    (100, 50, 25, 13)
     """
 
     n_samples: int = 64
@@ -312,6 +326,9 @@ class SearchConfig:
     polyak_from: float | None = None
     include_mean: bool = False
     update: str = "natural_gradient"
+    sample_decay: float = 1.0
+    min_samples: int = 2
+    keep_elites: int = 0
 
     def __post_init__(self) -> None:
         """Validate the settings."""
@@ -331,6 +348,25 @@ class SearchConfig:
         if not isinstance(self.include_mean, bool):
             message = f"include_mean must be a bool, got {type(self.include_mean).__name__}"
             raise TypeError(message)
+        check_real(self.sample_decay, "sample_decay", low=1.0)
+        check_positive_int(self.min_samples, "min_samples")
+        check_positive_int(self.keep_elites, "keep_elites", minimum=0)
+        fewest = min(self.sample_counts)
+        if self.keep_elites + int(self.include_mean) >= fewest:
+            message = (
+                f"keep_elites={self.keep_elites} (plus the mean when include_mean) must leave "
+                f"room for new candidates in the smallest iteration, of {fewest}"
+            )
+            raise ValueError(message)
+
+    @property
+    def sample_counts(self) -> tuple[int, ...]:
+        """The candidates :math:`N_k` of each iteration ``k = 0, ..., K - 1``."""
+        n, decay = self.n_samples, float(self.sample_decay)
+        return tuple(
+            min(n, max(int(np.ceil(n / decay**k - 1e-9)), self.min_samples))
+            for k in range(self.n_iterations)
+        )
 
 
 #: The updates of :class:`SearchConfig`: RS3's natural-gradient step, or CEM's moment refit.
@@ -378,7 +414,11 @@ class SearchResult:
     best_risk : float
         Its risk (estimated on the scenarios of its own iteration).
     risk_history : ndarray of shape (K, N)
-        The risk of every candidate of every iteration.
+        The risk of every candidate of every iteration (NaN past the
+        :math:`N_k` candidates of an iteration with a decaying count).
+    elites : ndarray of shape (E, D)
+        The ``keep_elites`` lowest-risk candidates of the last iteration
+        (``E = 0`` without carry-over), best first.
     """
 
     distribution: SamplingDistribution
@@ -386,6 +426,7 @@ class SearchResult:
     best_parameters: FloatArray
     best_risk: float
     risk_history: FloatArray
+    elites: FloatArray = field(default_factory=lambda: np.empty((0, 0)))
 
 
 def _check_component(name: str, value: object, kind: type) -> None:
@@ -448,29 +489,73 @@ def run_search(
     check_rng(rng)
     _check_component("risk", risk, RiskMeasure)
     _check_component("config", config, SearchConfig)
-    n_samples = config.n_samples
 
-    def draw(current: SamplingDistribution) -> tuple[FloatArray, FloatArray, None]:
-        eta = current.sample(n_samples, rng=rng)
-        if config.include_mean:
-            eta[0] = current.mean
+    def draw(
+        current: SamplingDistribution, n: int, carried: FloatArray
+    ) -> tuple[FloatArray, FloatArray, None]:
+        eta = candidates(current, n, carried, include_mean=config.include_mean, rng=rng)
         raw_costs, weights = evaluate(eta)
         costs = as_array(raw_costs, "evaluate(eta) costs", ndim=2, shape=(None, None))
-        if costs.shape[0] != n_samples:
-            message = f"evaluate(eta) must return costs (N={n_samples}, M), got {costs.shape}"
+        if costs.shape[0] != n:
+            message = f"evaluate(eta) must return costs (N={n}, M), got {costs.shape}"
             raise ShapeError(message)
         return eta, risk(costs, weights), None
 
     return search_loop(distribution, draw, shape, config, callback=callback)
 
 
+def candidates(
+    distribution: SamplingDistribution,
+    n: int,
+    carried: FloatArray,
+    *,
+    include_mean: bool,
+    rng: np.random.Generator,
+) -> FloatArray:
+    """An iteration's candidates: the mean and the carried elites first, new draws after.
+
+    ``n`` rows are drawn and the first ones overwritten, so the generator's
+    stream does not depend on how many are carried.
+
+    Parameters
+    ----------
+    distribution : SamplingDistribution
+        The current distribution.
+    n : int
+        The number of candidates.
+    carried : ndarray of shape (E, D)
+        Candidates carried over from the previous iteration.
+    include_mean : bool
+        Make row 0 the distribution's mean.
+    rng : numpy.random.Generator
+        Draws the new candidates.
+
+    Returns
+    -------
+    ndarray of shape (n, D)
+        ``[mean], carried, draws``.
+    """
+    eta = distribution.sample(n, rng=rng)
+    first = int(include_mean)
+    if include_mean:
+        eta[0] = distribution.mean
+    eta[first : first + carried.shape[0]] = carried
+    return eta
+
+
+_Draw = Callable[
+    [SamplingDistribution, int, FloatArray], tuple[FloatArray, FloatArray, FloatArray | None]
+]
+
+
 def search_loop(
     distribution: SamplingDistribution,
-    draw: Callable[[SamplingDistribution], tuple[FloatArray, FloatArray, FloatArray | None]],
+    draw: _Draw,
     shape: ShapeFunction,
     config: SearchConfig,
     *,
     callback: Callable[[SearchIteration], None] | None = None,
+    carried: ArrayLike | None = None,
 ) -> SearchResult:
     """The RS3 iteration loop: the one implementation behind the search and the MPC.
 
@@ -488,25 +573,30 @@ def search_loop(
     distribution : SamplingDistribution
         The initial distribution over parameter vectors ``(D,)``.
     draw : callable
-        ``draw(current)`` returns ``(eta, risk, weights)``: ``N =
-        config.n_samples`` candidates ``(N, D)`` drawn from the current
-        distribution (the first one its mean if ``config.include_mean``),
-        their risks ``(N,)`` (``+inf`` for a diverged candidate) and either
-        ``None`` or the weights ``shape(risk)`` computed by the draw itself
-        (the compiled kernel does for an exponential shape). The arrays may
-        be overwritten by the next call.
+        ``draw(current, n, carried)`` returns ``(eta, risk, weights)``:
+        ``n`` (:attr:`SearchConfig.sample_counts`) candidates ``(n, D)``
+        drawn from the current distribution -- the first one its mean if
+        ``config.include_mean``, then the ``carried`` ones ``(E, D)``, then
+        new draws (:func:`candidates`) -- their risks ``(n,)`` (``+inf`` for
+        a diverged candidate) and either ``None`` or the weights
+        ``shape(risk)`` computed by the draw itself (the compiled kernel
+        does for an exponential shape). The arrays may be overwritten by the
+        next call.
     shape : ShapeFunction
         Turns risks into candidate weights.
     config : SearchConfig
         Iterations, samples, step schedule, averaging.
     callback : callable, optional
         Called with a :class:`SearchIteration` after every iteration.
+    carried : array_like of shape (E, D), optional
+        Candidates for the first iteration (elites of an earlier search; at
+        most ``config.keep_elites`` are used).
 
     Returns
     -------
     SearchResult
-        The final and averaged distributions, the best candidate and the
-        risk history.
+        The final and averaged distributions, the best candidate, the
+        risk history and the last iteration's elites.
 
     Raises
     ------
@@ -525,22 +615,31 @@ def search_loop(
         )
         raise TypeError(message)
     start = None if config.polyak_from is None else int(config.polyak_from * n_iterations)
-    history = np.empty((n_iterations, n_samples))
+    history = np.full((n_iterations, n_samples), np.nan)
     initial = distribution
     best_risk, best_parameters = np.inf, None
     average, count = None, 0
-    for k in range(n_iterations):
-        eta, values, weights = draw(distribution)
-        if eta.shape != (n_samples, distribution.dim) or values.shape != (n_samples,):
+    keep = config.keep_elites
+    elites = np.empty((0, distribution.dim))
+    if carried is not None and keep:
+        given = as_array(carried, "carried", ndim=2, shape=(None, distribution.dim), min_size=0)
+        check_finite(given, "carried")
+        elites = given[:keep]
+    for k, n in enumerate(config.sample_counts):
+        eta, values, weights = draw(distribution, n, elites)
+        if eta.shape != (n, distribution.dim) or values.shape != (n,):
             message = (
-                f"draw must return candidates {(n_samples, distribution.dim)} and risks "
-                f"{(n_samples,)}, got {eta.shape} and {values.shape}"
+                f"draw must return candidates {(n, distribution.dim)} and risks "
+                f"{(n,)}, got {eta.shape} and {values.shape}"
             )
             raise ShapeError(message)
         if not np.isfinite(eta).all():
             message = "draw returned candidates that are not finite"
             raise ValueError(message)
-        history[k] = values
+        history[k, :n] = values
+        if keep:
+            order = np.argsort(values, kind="stable")[:keep]
+            elites = eta[order[np.isfinite(values[order])]].copy()
         best = int(np.argmin(values))
         if values[best] < best_risk:
             best_risk, best_parameters = float(values[best]), eta[best].copy()
@@ -579,6 +678,7 @@ def search_loop(
         best_parameters=initial.mean.copy() if best_parameters is None else best_parameters,
         best_risk=best_risk,
         risk_history=history,
+        elites=elites,
     )
 
 

@@ -72,7 +72,8 @@ def test_rollout_violations_equal_hand_evaluation(backend: str) -> None:
     np.testing.assert_allclose(violations, hand, rtol=0, atol=1e-12)
     np.testing.assert_allclose(record.violations, hand, rtol=0, atol=1e-12)
     np.testing.assert_array_equal(costs, record.costs)
-    assert (hand > 0).any() and (hand < 0).any()  # the batch has both
+    assert (hand > 0).any()
+    assert (hand < 0).any()
 
 
 def test_float32_violations_match_float64() -> None:
@@ -114,8 +115,10 @@ def test_diverged_trajectories_violate_infinitely() -> None:
     costs, violations = rollout.costs_and_violations(
         np.array([[1.0, 0.0], [-1.0, 0.0]]), None, np.zeros((1, 5, 1))
     )
-    assert np.isinf(costs[0, 0]) and np.isinf(violations[0, 0]).all()
-    assert np.isfinite(costs[0, 1]) and np.isfinite(violations[0, 1]).all()
+    assert np.isinf(costs[0, 0])
+    assert np.isinf(violations[0, 0]).all()
+    assert np.isfinite(costs[0, 1])
+    assert np.isfinite(violations[0, 1]).all()
 
 
 def test_costs_without_constraints_report_none() -> None:
@@ -138,16 +141,18 @@ def test_kernel_iteration_reports_the_rollouts_violations() -> None:
         np.tile(model.control_lower, horizon),
         np.tile(model.control_upper, horizon),
     )
-    kernel = kernel_iteration(rollout, distribution, CVaR(0.9), np.array([0.05, 0.05]),
-                              per_candidate=False)
+    kernel = kernel_iteration(
+        rollout, distribution, CVaR(0.9), np.array([0.05, 0.05]), per_candidate=False
+    )
     assert kernel is not None
     _, x0, params, _ = _unicycle_batch()
-    draw = kernel(distribution, 32, x0, params, None, include_mean=False,
-                  rng=np.random.default_rng(0))
+    draw = kernel(
+        distribution, 32, x0, params, None, include_mean=False, rng=np.random.default_rng(0)
+    )
     blocks = draw.eta.reshape(32, horizon, 2)
     reference = rollout.costs_and_violations(x0, params, blocks, draw.noise)[1]
     np.testing.assert_allclose(draw.violations, reference, rtol=0, atol=1e-12)
-    risks, violations = kernel.evaluate(draw.eta[:3].copy(), x0, params, None, draw.noise.copy())
+    _risks, violations = kernel.evaluate(draw.eta[:3].copy(), x0, params, None, draw.noise.copy())
     np.testing.assert_allclose(violations, reference[:3], rtol=0, atol=1e-12)
 
 
@@ -182,9 +187,7 @@ def test_augmented_lagrangian_closed_form() -> None:
     constraint = RiskConstraint(penalty=4.0)
     h = np.array([-10.0, -0.5, 0.0, 0.25, 2.0, np.inf])
     lam = 2.0
-    expected = np.where(
-        lam + 4.0 * h > 0, ((lam + 4.0 * h) ** 2 - lam**2) / 8.0, -(lam**2) / 8.0
-    )
+    expected = np.where(lam + 4.0 * h > 0, ((lam + 4.0 * h) ** 2 - lam**2) / 8.0, -(lam**2) / 8.0)
     np.testing.assert_allclose(constraint.augmented(h, lam), expected)
     assert constraint.augmented(np.array([0.0]), 0.0)[0] == 0.0
     assert constraint.next_multiplier(2.0, 0.25) == 3.0
@@ -264,7 +267,8 @@ def test_an_active_risk_constraint_changes_the_plan_and_lowers_violations(kernel
     bounded = _controller(RiskConstraint(level=0.9, penalty=1e4), kernel=kernel)
     bounded.reset(seed=11)
     _, info = bounded.act(start)
-    assert np.isfinite(info.violation_risk) and info.multiplier >= 0.0
+    assert np.isfinite(info.violation_risk)
+    assert info.multiplier >= 0.0
     assert np.abs(free.plan_ - bounded.plan_).max() > 0.05
     free_rate = _violation_rate(free, free.plan_, 99)
     bounded_rate = _violation_rate(bounded, bounded.plan_, 99)
@@ -281,7 +285,8 @@ def test_the_multiplier_grows_while_violated_and_resets_per_episode() -> None:
         _, info = controller.act(state)
         multipliers.append(info.multiplier)
     assert info.violation_risk > 0
-    assert multipliers[0] > 0 and multipliers[2] > multipliers[0]
+    assert multipliers[0] > 0
+    assert multipliers[2] > multipliers[0]
     controller.reset(seed=0)
     assert controller.multiplier_ == 0.0
 

@@ -477,7 +477,7 @@ int rs3_evaluate(long N, long M, long T, int threads, const double *x0, const do
 }}
 
 /* One search iteration in one call: draw the N candidates (truncated normals,
- * stream 0; row 0 replaced by first when given), draw the control noise
+ * stream 0; rows 0 .. n_first - 1 replaced by first), draw the control noise
  * (stream 1; shared (M, T, nu) or per candidate (N, M, T, nu)), roll out,
  * reduce each candidate's M costs to its risk (kind 0: none) and, for
  * kappa > 0, weight the candidates by the exponential shape (*weighted: the
@@ -486,14 +486,14 @@ int rs3_evaluate(long N, long M, long T, int threads, const double *x0, const do
 int rs3_iteration(long N, long M, long T, int threads, uint32_t k0, uint32_t k1,
                   const double *x0, const double *params,
                   const double *loc, const double *scale, const double *lower,
-                  const double *upper, const double *first, double *eta,
+                  const double *upper, const double *first, long n_first, double *eta,
                   const double *noise_std, int per_candidate, double *noise,
                   double *cost, int risk, long rank, double level, double *value,
                   double kappa, double *weight, long *weighted, double *violation)
 {{
     const long D = T * {block};
     rs3_truncnorm_fill(N, D, k0, k1, 0u, loc, scale, lower, upper, eta, threads);
-    if (first) memcpy(eta, first, (size_t)D * sizeof(double));
+    if (first && n_first > 0) memcpy(eta, first, (size_t)(n_first * D) * sizeof(double));
     const long noise_count = (per_candidate ? N : 1) * M * T * {nu};
     rs3_normal_fill(noise_count, {nu}, k0, k1, 1u, noise_std, noise, threads);
     const int overflowed = rs3_evaluate(N, M, T, threads, x0, params, eta, noise, per_candidate,

@@ -149,14 +149,17 @@ class _Workspace:
         noise_shape: tuple[int, ...],
         n_constraints: int = 0,
     ) -> None:
-        sizes = {"box": 4 * dim, "first": dim, "x0": m * nx, "params": m * n_params}
+        sizes = {"box": 4 * dim, "first": n * dim, "x0": m * nx, "params": m * n_params}
         self.inputs = np.zeros(sum(sizes.values()))
         self.views: dict[str, FloatArray] = {}
+        offsets: dict[str, int] = {}
         offset = 0
         for name, size in sizes.items():
             self.views[name] = self.inputs[offset : offset + size]
+            offsets[name] = offset
             offset += size
         self.box = self.views["box"].reshape(4, dim)
+        self.first = self.views["first"].reshape(n, dim)
         self.x0 = self.views["x0"].reshape(m, nx)
         self.params = self.views["params"].reshape(m, n_params)
         self.eta = np.empty((n, dim))
@@ -174,9 +177,9 @@ class _Workspace:
             "scale": base + dim * step,
             "lower": base + 2 * dim * step,
             "upper": base + 3 * dim * step,
-            "first": base + 4 * dim * step,
-            "x0": base + 5 * dim * step,
-            "params": base + (5 * dim + m * nx) * step,
+            "first": base + offsets["first"] * step,
+            "x0": base + offsets["x0"] * step,
+            "params": base + offsets["params"] * step,
             "eta": self.eta.ctypes.data,
             "noise": self.noise.ctypes.data,
             "costs": self.costs.ctypes.data,
@@ -238,7 +241,10 @@ class KernelIteration:
             ctypes.c_int,
             ctypes.c_uint32,
             ctypes.c_uint32,
-            *([pointer] * 9),
+            *([pointer] * 7),
+            ctypes.c_long,
+            pointer,
+            pointer,
             ctypes.c_int,
             pointer,
             pointer,
@@ -363,6 +369,7 @@ class KernelIteration:
         *,
         include_mean: bool,
         rng: np.random.Generator,
+        carried: FloatArray | None = None,
     ) -> IterationDraw:
         """Run one iteration.
 
@@ -382,6 +389,9 @@ class KernelIteration:
             Make the first candidate the distribution's mean.
         rng : numpy.random.Generator
             Gives the 64-bit Philox key of this iteration (one draw).
+        carried : ndarray of shape (E, D), optional
+            Candidates that take the next rows (after the mean), as
+            :func:`~rs3kit.search.candidates` places them.
 
         Returns
         -------
@@ -403,8 +413,18 @@ class KernelIteration:
         for row, values in zip(work.box, box, strict=True):
             row[:] = values
         self._cache_moments(distribution, work)
+        n_first = int(include_mean)
         if include_mean:
-            work.views["first"][:] = distribution.mean
+            work.first[0] = distribution.mean
+        if carried is not None and carried.shape[0]:
+            if carried.shape[0] + n_first > n or carried.shape[1:] != (distribution.dim,):
+                message = (
+                    f"carried must be (E, {distribution.dim}) with E + include_mean <= {n}, "
+                    f"got {carried.shape}"
+                )
+                raise ShapeError(message)
+            work.first[n_first : n_first + carried.shape[0]] = carried
+            n_first += carried.shape[0]
         # 64 raw bits of the controller's generator: its state moves on, so a
         # seed fixes every key.
         key = int(rng.bit_generator.random_raw())
@@ -425,7 +445,8 @@ class KernelIteration:
             address["scale"],
             address["lower"],
             address["upper"],
-            address["first"] if include_mean else None,
+            address["first"] if n_first else None,
+            n_first,
             address["eta"],
             self._noise_std_address,
             int(self.per_candidate),

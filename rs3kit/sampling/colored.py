@@ -8,6 +8,9 @@ brown) correlates neighbouring steps and makes the plans smooth, as iCEM does
 :class:`~rs3kit.sampling.Gaussian` whose covariance over the ``T`` steps of
 each control is the autocovariance of that spectrum, so the search, the
 shift and every other part of the library take it as they take any Gaussian.
+:class:`ColoredGaussian` is iCEM's own sampler: the same correlation, with
+each step's mean and variance searched (refitted, for CEM) as an
+:class:`~rs3kit.sampling.AdaptiveGaussian`'s.
 """
 
 from __future__ import annotations
@@ -16,9 +19,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rs3kit._validation import as_array, check_positive_int, check_real, real_array
-from rs3kit.sampling.gaussian import Gaussian
+from rs3kit.sampling.gaussian import AdaptiveGaussian, Gaussian
 
-__all__ = ["colored_noise_covariance", "colored_noise_gaussian"]
+__all__ = ["ColoredGaussian", "colored_noise_covariance", "colored_noise_gaussian"]
 
 FloatArray = NDArray[np.float64]
 
@@ -125,3 +128,80 @@ def colored_noise_gaussian(
     correlation = colored_noise_covariance(horizon, beta)
     correlation = correlation + 1e-9 * np.eye(horizon)
     return Gaussian(plan, np.kron(correlation, np.diag(spread)))
+
+
+class ColoredGaussian(AdaptiveGaussian):
+    r"""The sampler of iCEM: per-step means and variances, ``1/f^beta`` correlation in time.
+
+    A candidate is :math:`\mu + \sigma \odot z` with :math:`z` the
+    time-blocked plan of ``nu`` independent unit-variance processes, each
+    correlated over the ``T`` steps by :func:`colored_noise_covariance`
+    (Pinneri et al., 2020). The mean and the variances are those of an
+    :class:`~rs3kit.sampling.AdaptiveGaussian` and move as its do: the
+    moment refit (``update="refit"``, iCEM's update: the elites' mean and
+    per-step variance) or the GASS step on the marginals; the correlation
+    stays. The statistics, the Fisher information and the natural
+    parameters are the marginals' (those of the diagonal family), which the
+    updates use; the density of the correlated family is not.
+
+    Parameters
+    ----------
+    mean : array_like of shape (T * nu,)
+        The initial plan, time-blocked.
+    variance : array_like of shape (T * nu,)
+        The initial variance of each step's control (``> 0``).
+    horizon : int
+        Steps ``T``.
+    beta : float
+        The spectrum's exponent, ``>= 0`` (0: the diagonal
+        :class:`~rs3kit.sampling.AdaptiveGaussian` itself).
+    min_variance : float, default 1e-12
+        The variances' floor after each step.
+
+    Raises
+    ------
+    ValueError
+        If ``len(mean)`` is not a multiple of ``horizon``, or ``beta`` is negative.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> dist = ColoredGaussian(np.zeros(20), np.full(20, 4.0), horizon=20, beta=2.0)
+    >>> plans = dist.sample(2000, rng=np.random.default_rng(0))
+    >>> bool(abs(plans.var(axis=0).mean() - 4.0) < 0.3)  # the marginal variances
+    True
+    >>> bool(np.abs(np.diff(plans, axis=1)).mean() < 1.0)  # white noise: about 2.26
+    True
+    """
+
+    def __init__(
+        self,
+        mean: ArrayLike,
+        variance: ArrayLike,
+        *,
+        horizon: int,
+        beta: float,
+        min_variance: float = 1e-12,
+    ) -> None:
+        super().__init__(mean, variance, min_variance=min_variance)
+        self.horizon = check_positive_int(horizon, "horizon")
+        if self.dim % self.horizon:
+            message = f"mean has {self.dim} entries, not a multiple of horizon={self.horizon}"
+            raise ValueError(message)
+        self.beta = check_real(beta, "beta", low=0.0)
+        correlation = colored_noise_covariance(self.horizon, self.beta)
+        # A small ridge keeps the factor real for large beta; rescaled to unit diagonal.
+        ridge = correlation + 1e-9 * np.eye(self.horizon)
+        factor = np.linalg.cholesky(ridge)
+        self._factor = factor / np.sqrt((factor**2).sum(axis=1))[:, None]
+
+    def _sample(self, n: int, rng: np.random.Generator) -> FloatArray:
+        """Draw ``mu + sigma * z`` with ``z`` colored over the steps (see the class)."""
+        nu = self.dim // self.horizon
+        white = rng.standard_normal((n, self.horizon, nu))
+        colored = np.einsum("ts,nsu->ntu", self._factor, white).reshape(n, self.dim)
+        return self._mean + colored * np.sqrt(self._variance)
+
+    def __repr__(self) -> str:
+        """Summarise the distribution."""
+        return f"ColoredGaussian(dim={self.dim}, horizon={self.horizon}, beta={self.beta})"
