@@ -14,6 +14,7 @@ from rs3kit.sim import Trajectory
 __all__ = [
     "plot_belief",
     "plot_cost_histogram",
+    "plot_risk_fans",
     "plot_risk_measures",
     "plot_success",
     "plot_trajectories",
@@ -449,6 +450,106 @@ def plot_risk_measures(path: str | Path, *, gamma: float = 0.9, seed: int = 0) -
         axis.set_title(name, fontsize=9)
         axis.legend(fontsize=7)
     axes[-1].set_xlabel("cost")
+    figure.tight_layout()
+    target = Path(path)
+    figure.savefig(target, dpi=110)
+    plt.close(figure)
+    return target
+
+
+def plot_risk_fans(
+    results: Sequence[object],
+    path: str | Path,
+    *,
+    discs: Sequence[Sequence[float]] = (),
+    position: tuple[int, int] = (0, 1),
+    bounds: Sequence[Sequence[float]] = (),
+    dt: float = 1.0,
+    names: tuple[str, str] = ("x", "y"),
+    episodes: int = 60,
+    title: str | None = None,
+) -> Path:
+    """Trajectory fans of several methods on one task: violating episodes in red.
+
+    With ``discs``, each panel draws the episodes' paths in the plane of the
+    states ``position`` over the discs; with only ``bounds`` (a track), the
+    bounded state against time between its limits.
+
+    Parameters
+    ----------
+    results : sequence of RiskTaskResult
+        One per method, recorded (``states`` of shape ``(E, K + 1, nx)``).
+    path : str or pathlib.Path
+        The PNG to write.
+    discs : sequence of (c_1, c_2, r), default ()
+        The discs to draw.
+    position : tuple of int, default (0, 1)
+        The states of the discs' plane.
+    bounds : sequence of (state, lower, upper), default ()
+        The limits; the first one is drawn when there are no discs.
+    dt : float, default 1.0
+        The time step (for a track's time axis).
+    names : tuple of str, default ("x", "y")
+        The axes' labels (the plane's, or the bounded state's first).
+    episodes : int, default 60
+        The first episodes of each method drawn.
+    title : str, optional
+        The figure's title.
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+    """
+    plt = _pyplot()
+    from matplotlib.patches import Circle
+
+    count = len(results)
+    height = 1.8
+    if discs:  # panels as tall as the plane's paths and discs make them
+        first = np.asarray(results[0].states)  # type: ignore[attr-defined]
+        xy = np.concatenate([first[:, :, list(position)].reshape(-1, 2), np.asarray(discs)[:, :2]])
+        radius = float(np.max(np.asarray(discs)[:, 2]))
+        spans = xy.max(axis=0) - xy.min(axis=0) + 2 * radius
+        height = float(np.clip(6.5 * spans[1] / max(spans[0], 1e-9), 1.2, 5.0)) + 0.6
+    figure, axes = plt.subplots(
+        count, 1, figsize=(7.5, height * count + 0.5), sharex=True, sharey=True
+    )
+    axes = np.atleast_1d(axes)
+    for axis, result in zip(axes, results, strict=True):
+        states = np.asarray(result.states)  # type: ignore[attr-defined]
+        violated = np.asarray(result.violated)  # type: ignore[attr-defined]
+        shown = min(episodes, states.shape[0])
+        for e in range(shown):
+            colour, alpha, order = ("C3", 0.8, 3) if violated[e] else ("C0", 0.35, 2)
+            if discs:
+                axis.plot(
+                    *states[e][:, list(position)].T, color=colour, alpha=alpha, lw=0.8, zorder=order
+                )
+            else:
+                time = dt * np.arange(states.shape[1])
+                axis.plot(
+                    time,
+                    states[e][:, int(bounds[0][0])],
+                    color=colour,
+                    alpha=alpha,
+                    lw=0.8,
+                    zorder=order,
+                )
+        for c1, c2, radius in discs:
+            axis.add_patch(Circle((c1, c2), radius, color="0.4", alpha=0.6, zorder=1))
+        if not discs and bounds:
+            for limit in bounds[0][1:]:
+                axis.axhline(limit, color="0.3", lw=1.5)
+        rate = float(violated.mean())
+        method = result.method  # type: ignore[attr-defined]
+        axis.set_title(f"{method}: {100 * rate:.0f} % of {states.shape[0]} violate", fontsize=10)
+        axis.set_ylabel(names[1] if discs else names[0])
+        if discs:
+            axis.set_aspect("equal", adjustable="box")
+    axes[-1].set_xlabel(names[0] if discs else "time [s]")
+    if title:
+        figure.suptitle(title)
     figure.tight_layout()
     target = Path(path)
     figure.savefig(target, dpi=110)

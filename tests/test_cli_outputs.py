@@ -5,6 +5,7 @@ import os
 import subprocess
 import sys
 import tomllib
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -154,3 +155,55 @@ def test_a_sweep_resumes_only_under_the_same_settings(tmp_path, capsys, monkeypa
     assert _exit_code([*argv, "--overwrite"]) == 0  # afresh: reaches the sweep
     assert calls
     assert json.loads((folder / "config.json").read_text())["settings_sha256"] != "0" * 64
+
+
+def test_reproduce_risk_task_writes_its_table_results_and_fans(
+    tmp_path, capsys, monkeypatch
+) -> None:
+    import rs3kit.experiments.risk_tasks as risk_tasks
+
+    tiny = replace(
+        risk_tasks.RISK_TASKS["field"],
+        steps=10,
+        horizon=6,
+        n_samples=32,
+        n_scenarios=4,
+        first_iterations=3,
+    )
+    monkeypatch.setitem(risk_tasks.RISK_TASKS, "field", tiny)
+    argv = [
+        "reproduce",
+        "risk",
+        "field",
+        "--episodes",
+        "2",
+        "--workers",
+        "1",
+        "--out",
+        str(tmp_path),
+    ]
+    assert main(argv) == 0
+    printed = capsys.readouterr().out
+    for method in risk_tasks.RISK_METHODS:
+        assert f"field     {method:<7}" in printed
+    folder = tmp_path / "risk" / "field"
+    document = json.loads((folder / "results.json").read_text())
+    assert [m["method"] for m in document["methods"]] == list(risk_tasks.RISK_METHODS)
+    assert document["task"]["steps"] == 10
+    for key in (
+        "violation_rate",
+        "success_rate",
+        "mean",
+        "var",
+        "cvar",
+        "smoothness",
+        "step_time_ms",
+        "cvar_ci",
+    ):
+        assert key in document["methods"][0]
+    assert (folder / "fans.png").stat().st_size > 10_000
+    # A second run finds the earlier output and refuses it without --overwrite.
+    assert _exit_code(argv) == 2
+    assert "--overwrite" in capsys.readouterr().err
+    # With --overwrite the stored episodes of the same settings are removed and run again.
+    assert main([*argv, "--overwrite"]) == 0

@@ -194,6 +194,9 @@ def test_augmented_lagrangian_closed_form() -> None:
     assert constraint.next_multiplier(2.0, -1.0) == 0.0
     assert constraint.next_multiplier(2.0, np.inf) == 2.0
     assert RiskConstraint(adapt=False).next_multiplier(2.0, 5.0) == 2.0
+    exact = RiskConstraint(penalty=4.0, kind="exact")
+    np.testing.assert_allclose(exact.augmented(h, 2.0), 4.0 * np.maximum(0.0, h))
+    assert exact.next_multiplier(2.0, 5.0) == 2.0
 
 
 @pytest.mark.parametrize(
@@ -205,6 +208,7 @@ def test_augmented_lagrangian_closed_form() -> None:
         ({"multiplier": -1.0}, ValueError, "multiplier"),
         ({"penalty": "1"}, TypeError, "penalty"),
         ({"adapt": 1}, TypeError, "adapt"),
+        ({"kind": "barrier"}, ValueError, "kind"),
     ],
 )
 def test_risk_constraint_rejects_bad_settings(kwargs: dict, error: type, match: str) -> None:

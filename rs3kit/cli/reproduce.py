@@ -1,4 +1,4 @@
-"""``rs3kit reproduce`` (Table 1, the risk comparison, belief) and ``rs3kit report``."""
+"""``rs3kit reproduce`` (Table 1, the risk comparisons, belief) and ``rs3kit report``."""
 
 from __future__ import annotations
 
@@ -23,8 +23,10 @@ from rs3kit.cli._common import (
     setting_arguments,
 )
 from rs3kit.experiments.belief import BELIEF_SETUPS
+from rs3kit.experiments.risk_tasks import RISK_TASKS
 
 BELIEF_NAMES = tuple(BELIEF_SETUPS)
+RISK_TASK_NAMES = tuple(RISK_TASKS)
 
 # The folders a sweep's store keeps (rs3kit.experiments.sweep.ResultStore).
 _STORE_PARTS = ("done", "failed", "quarantine", "config.json")
@@ -46,19 +48,27 @@ def add_parsers(commands: argparse._SubParsersAction) -> None:
             "same seeds) on every setting of the paper's Table 1, next to the paper's "
             "RS3 and SDPG rows. risk: RS3 against MPPI at the highest noise of each system "
             "(pendulum s = 3, cart-pole s = 2), 200 episodes, with paired-bootstrap intervals "
-            "of the CVaR difference. belief NAME: RS3 on a particle filter's belief, with and "
-            "without estimation; NAME is one of " + ", ".join(BELIEF_NAMES) + " or all. "
+            "of the CVaR difference. risk TASK: the tasks where risk matters ("
+            + ", ".join(RISK_TASK_NAMES)
+            + " or all): RS3, RS3 with the risk constraint, MPPI, CEM and iCEM at an equal "
+            "budget, 200 episodes, violation and success rates, cost statistics with bootstrap "
+            "intervals, trajectory fans (OUT/risk/TASK). belief NAME: RS3 on a particle "
+            "filter's belief, with and without estimation; NAME is one of "
+            + ", ".join(BELIEF_NAMES)
+            + " or all. "
             "table1 and risk store every episode in OUT/EXPERIMENT/SETTINGS-NOISE_MODEL and "
             "resume there when run again."
         ),
     )
     reproduce.add_argument("experiment", choices=("table1", "belief", "risk"))
-    reproduce.add_argument("name", nargs="?", default=None, help="the belief experiment")
+    reproduce.add_argument(
+        "name", nargs="?", default=None, help="the belief experiment, or the risk task"
+    )
     reproduce.add_argument(
         "--quick",
         action="store_true",
-        help="table1: 10 episodes per setting instead of 50; risk: 40 instead of 200; "
-        "belief: 2 instead of 5",
+        help="table1: 10 episodes per setting instead of 50; risk (and risk TASK): 40 "
+        "instead of 200; belief: 2 instead of 5",
     )
     reproduce.add_argument(
         "--episodes", type=positive_int, default=None, help="episodes per setting"
@@ -87,8 +97,8 @@ def add_parsers(commands: argparse._SubParsersAction) -> None:
         "--workers",
         type=positive_int,
         default=None,
-        help="table1: run the episodes on a new Dask LocalCluster of N workers "
-        "(default: a local process pool, one worker per core)",
+        help="table1: run the episodes on a new Dask LocalCluster of N workers; risk TASK: "
+        "N processes (default: a local process pool, one worker per core)",
     )
     where.add_argument(
         "--scheduler",
@@ -126,8 +136,19 @@ def check(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
         )
     if args.experiment == "belief" and (args.settings is not None or args.noise_model is not None):
         parser.error("--settings and --noise-model are options of reproduce table1 and risk")
-    if args.experiment in ("table1", "risk") and args.name is not None:
-        parser.error(f"reproduce {args.experiment} takes no NAME (got {args.name!r})")
+    if args.experiment == "table1" and args.name is not None:
+        parser.error(f"reproduce table1 takes no NAME (got {args.name!r})")
+    if args.experiment == "risk" and args.name is not None:
+        if args.name not in (*RISK_TASK_NAMES, "all"):
+            parser.error(
+                f"reproduce risk TASK needs one of {', '.join(RISK_TASK_NAMES)} or all "
+                f"(got {args.name!r}); without TASK it compares RS3 and MPPI on the swing-ups"
+            )
+        if args.settings is not None or args.noise_model is not None or args.scheduler:
+            parser.error(
+                "--settings, --noise-model and --scheduler are options of reproduce table1 "
+                "and of risk without TASK"
+            )
 
 
 def reproduce(args: argparse.Namespace) -> int:
@@ -145,7 +166,98 @@ def reproduce(args: argparse.Namespace) -> int:
     """
     if args.experiment == "belief":
         return _belief(args)
+    if args.experiment == "risk" and args.name is not None:
+        return _risk_tasks(args)
     return _sweep(args)
+
+
+def _risk_tasks(args: argparse.Namespace) -> int:
+    """``reproduce risk TASK``: every method on every episode, resumable per method."""
+    from rs3kit.experiments.risk_tasks import (
+        RISK_METHODS,
+        RISK_TASKS,
+        load_risk_result,
+        run_risk_method,
+        save_risk_result,
+        summarise_risk_result,
+        task_settings,
+    )
+    from rs3kit.plotting import plot_risk_fans
+
+    names = list(RISK_TASKS) if args.name == "all" else [args.name]
+    episodes = args.episodes or (40 if args.quick else 200)
+    first = 1000 if args.seed is None else args.seed
+    root = args.out / "risk"
+    prepare(args.out)
+    for name in names:
+        folder = root / name
+        claim(
+            folder,
+            ("results.json", "fans.png"),
+            what=f"reproduce risk {name}",
+            overwrite=args.overwrite,
+        )
+        if args.overwrite:
+            for stale in (folder / "episodes").glob("*.npz"):
+                stale.unlink()
+    print(
+        f"Tasks where risk matters: {', '.join(RISK_METHODS)} at an equal budget, "
+        f"{plural(episodes, 'episode')} from seed {first}"
+    )
+    header = (
+        f"{'task':<10}{'method':<7}{'violate':>8}{'success':>8}{'mean':>9}{'VaR 0.9':>9}"
+        f"{'CVaR 0.9':>9}{'|du|':>7}{'step ms':>8}"
+    )
+    print(header)
+    for name in names:
+        task = RISK_TASKS[name]
+        folder = root / name
+        results, summaries = [], []
+        for method in RISK_METHODS:
+            stored = folder / "episodes" / f"{method}.npz"
+            result = load_risk_result(stored, task, episodes=episodes, seed=first)
+            if result is None:
+                result = run_risk_method(
+                    task,
+                    method,
+                    episodes=episodes,
+                    seed=first,
+                    workers=args.workers,
+                    progress=True,
+                )
+                save_risk_result(stored, result, task, seed=first)
+            summary = summarise_risk_result(result)
+            results.append(result)
+            summaries.append(summary)
+            print(
+                f"{name:<10}{method:<7}{summary['violation_rate']:8.1%}"
+                f"{summary['success_rate']:8.1%}{summary['mean']:9.1f}{summary['var']:9.1f}"
+                f"{summary['cvar']:9.1f}{summary['smoothness']:7.3f}"
+                f"{summary['step_time_ms']:8.1f}"
+            )
+        model = task.model()
+        plane = [model.state_names[i] for i in task.position]
+        bounded = [model.state_names[int(b[0])] for b in task.bounds]
+        plot_risk_fans(
+            results,
+            folder / "fans.png",
+            discs=task.discs,
+            position=task.position,
+            bounds=task.bounds,
+            dt=model.dt,
+            names=tuple(plane) if task.discs else (bounded[0], ""),  # type: ignore[arg-type]
+            title=f"{name}: the first {min(60, episodes)} episodes of each method (red: violated)",
+        )
+        document = {
+            "task": task_settings(task),
+            "episodes": episodes,
+            "seed": first,
+            "methods": summaries,
+        }
+        (folder / "results.json").write_text(json.dumps(document, indent=2))
+    shown = listing([f"{root / name}" for name in names], limit=2)
+    print(f"wrote {shown}: results.json, fans.png, the episodes in episodes/")
+    return 0
 
 
 def _belief(args: argparse.Namespace) -> int:

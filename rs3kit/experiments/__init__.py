@@ -61,10 +61,12 @@ from rs3kit.experiments.policies import (
 )
 from rs3kit.experiments.report import ReportRow, summarise, write_report
 from rs3kit.experiments.risk_tasks import (
-    GAP,
+    RISK_METHODS,
+    RISK_TASKS,
     RiskTask,
     RiskTaskResult,
     plant_parameters,
+    risk_controller,
     run_risk_task,
 )
 from rs3kit.experiments.settings import (
@@ -110,13 +112,14 @@ from rs3kit.experiments.tuning import (
 __all__ = [
     "BELIEF_SETUPS",
     "DEFAULT_SETTINGS",
-    "GAP",
     "METHODS",
     "PACKAGED",
     "PAPER_TABLE1",
     "PENDULUM_V1_COST",
     "POLICIES",
     "RISKS",
+    "RISK_METHODS",
+    "RISK_TASKS",
     "SETTINGS",
     "TASKS",
     "TUNING_SEED",
@@ -161,6 +164,7 @@ __all__ = [
     "plant_parameters",
     "read_run_config",
     "reproduce_table1",
+    "risk_controller",
     "run_belief",
     "run_belief_episode",
     "run_config_toml",

@@ -26,6 +26,10 @@ with the penalty :math:`\mu` and a multiplier :math:`\lambda \ge 0` that
 the controller updates after every solve from the plan's own :math:`h`:
 :math:`\lambda \leftarrow \max(0, \lambda + \mu h)`. With ``adapt=False``
 the multiplier stays fixed (a plain quadratic penalty for ``multiplier=0``).
+``kind="exact"`` adds the exact penalty :math:`\mu \max(0, h)` instead,
+with no multiplier: the risk term of the risk-aware MPPI of Yin, Zhang and
+Tsiotras (arXiv 2209.12842), which penalises the CVaR of a collision
+channel above a threshold.
 """
 
 from __future__ import annotations
@@ -63,6 +67,9 @@ class RiskConstraint:
         The initial multiplier :math:`\lambda \ge 0` of every episode.
     adapt : bool, default True
         Update the multiplier after every solve.
+    kind : {"augmented_lagrangian", "exact"}, default "augmented_lagrangian"
+        The term added to the risk: :math:`\psi(h; \lambda, \mu)`, or the
+        exact penalty :math:`\mu \max(0, h)` (no multiplier).
 
     Examples
     --------
@@ -81,9 +88,13 @@ class RiskConstraint:
     penalty: float = 100.0
     multiplier: float = 0.0
     adapt: bool = True
+    kind: str = "augmented_lagrangian"
 
     def __post_init__(self) -> None:
         """Validate the settings."""
+        if self.kind not in ("augmented_lagrangian", "exact"):
+            message = f"kind must be 'augmented_lagrangian' or 'exact', got {self.kind!r}"
+            raise ValueError(message)
         self._measure  # noqa: B018 (validates level)
         for name, low, value in (
             ("penalty", 0.0, self.penalty),
@@ -155,10 +166,13 @@ class RiskConstraint:
         ndarray of shape (N,)
             :math:`(\max(0, \lambda + \mu h)^2 - \lambda^2) / (2 \mu)`: zero
             at :math:`h = 0`, :math:`-\lambda^2 / (2\mu)` deep inside,
-            ``+inf`` where :math:`h` is.
+            ``+inf`` where :math:`h` is; :math:`\mu \max(0, h)` for
+            ``kind="exact"``.
         """
         values = real_array(h, "h")
         mu, lam = self.penalty, float(multiplier)
+        if self.kind == "exact":
+            return mu * np.maximum(0.0, values)
         with np.errstate(over="ignore"):
             return (np.maximum(0.0, lam + mu * values) ** 2 - lam**2) / (2.0 * mu)
 
@@ -176,8 +190,8 @@ class RiskConstraint:
         -------
         float
             :math:`\max(0, \lambda + \mu h)` when ``adapt`` (and ``h`` is
-            finite), else ``multiplier``.
+            finite, and the kind is the augmented Lagrangian), else ``multiplier``.
         """
-        if not self.adapt or not np.isfinite(h):
+        if not self.adapt or self.kind == "exact" or not np.isfinite(h):
             return float(multiplier)
         return float(max(0.0, multiplier + self.penalty * h))

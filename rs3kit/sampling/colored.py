@@ -157,6 +157,8 @@ class ColoredGaussian(AdaptiveGaussian):
         :class:`~rs3kit.sampling.AdaptiveGaussian` itself).
     min_variance : float, default 1e-12
         The variances' floor after each step.
+    reset_variance : bool, default False
+        Restore the initial variances at every shift (iCEM's between MPC steps).
 
     Raises
     ------
@@ -182,8 +184,9 @@ class ColoredGaussian(AdaptiveGaussian):
         horizon: int,
         beta: float,
         min_variance: float = 1e-12,
+        reset_variance: bool = False,
     ) -> None:
-        super().__init__(mean, variance, min_variance=min_variance)
+        super().__init__(mean, variance, min_variance=min_variance, reset_variance=reset_variance)
         self.horizon = check_positive_int(horizon, "horizon")
         if self.dim % self.horizon:
             message = f"mean has {self.dim} entries, not a multiple of horizon={self.horizon}"

@@ -202,6 +202,11 @@ class AdaptiveGaussian(TimeIndexedDistribution):
     min_variance : float, default 1e-12
         Floor applied to the variances after each step, so that the search
         never collapses to a point (and steps ``alpha > 1`` stay valid).
+    reset_variance : bool, default False
+        Let :meth:`shift` restore the initial variances everywhere (and move
+        only the mean), as CEM and iCEM do between MPC steps: a refit
+        collapses the variances within a solve, and the next solve must
+        explore again.
 
     Notes
     -----
@@ -235,10 +240,15 @@ class AdaptiveGaussian(TimeIndexedDistribution):
         variance: ArrayLike,
         *,
         min_variance: float = 1e-12,
+        reset_variance: bool = False,
     ) -> None:
         self._mean = parameter_vector(mean, "mean")
         self._variance = _positive_vector(variance, "variance", self._mean.shape[0])
         self._min_variance = check_real(min_variance, "min_variance", low=0.0, low_open=True)
+        if not isinstance(reset_variance, bool):
+            message = f"reset_variance must be a bool, got {type(reset_variance).__name__}"
+            raise TypeError(message)
+        self.reset_variance = reset_variance
         super().__init__(self._mean.shape[0])
         self._initial_mean = self._mean
         self._initial_variance = self._variance
@@ -297,9 +307,7 @@ class AdaptiveGaussian(TimeIndexedDistribution):
         """
         mu, var = self._mean, self._variance
         cross = np.diag(2.0 * mu * var)
-        return np.block(
-            [[np.diag(var), cross], [cross, np.diag(4.0 * mu**2 * var + 2.0 * var**2)]]
-        )
+        return np.block([[np.diag(var), cross], [cross, np.diag(4.0 * mu**2 * var + 2.0 * var**2)]])
 
     def _sample(self, n: int, rng: np.random.Generator) -> FloatArray:
         """Draw ``mu + sigma z`` (see base class)."""
@@ -349,10 +357,11 @@ class AdaptiveGaussian(TimeIndexedDistribution):
 
     def _shift(self, steps: int, time_steps: int) -> Self:
         """Shift mean and variances, re-initialising the tail (see base class)."""
-        return self._with(
-            shift_blocks(self._mean, self._initial_mean, steps, time_steps),
-            shift_blocks(self._variance, self._initial_variance, steps, time_steps),
-        )
+        if self.reset_variance:
+            variance = self._initial_variance
+        else:
+            variance = shift_blocks(self._variance, self._initial_variance, steps, time_steps)
+        return self._with(shift_blocks(self._mean, self._initial_mean, steps, time_steps), variance)
 
     def _with_natural_parameters(self, theta: FloatArray) -> Self:
         r"""Invert :math:`\theta = (\mu/\sigma^2, -1/(2\sigma^2))` (see base class)."""
