@@ -201,7 +201,10 @@ class RS3Controller:
     with the RS3 step and repeats ``K`` times; it applies the
     Polyak-averaged plan's first ``tau`` controls and, for a time-indexed
     policy, shifts the distribution by ``tau`` with the tail re-initialised
-    (the paper's shift operator) to warm-start the next solve.
+    (the paper's shift operator) to warm-start the next solve; a policy
+    whose parameters are not time blocks may move them itself
+    (:meth:`Policy.shift_parameters <rs3kit.policies.Policy.shift_parameters>`,
+    a spline's knots), the distribution re-centred there.
 
     Parameters
     ----------
@@ -366,7 +369,15 @@ class RS3Controller:
         self.callback = callback
         self.constraint = _checked_constraint(constraint, rollout)
         self._kernel: KernelIteration | None = None
-        if self.config.kernel_sampling and isinstance(scenarios, GaussianNoiseScenarios):
+        moves = policy.shift_parameters(distribution.location, 0) is not None
+        if moves and not policy.time_indexed:
+            distribution.recentred(distribution.location)  # warm starts move it: fail now if not
+        kernel_blocks = policy.time_indexed and policy.blocks_are_parameters
+        if (
+            self.config.kernel_sampling
+            and kernel_blocks
+            and isinstance(scenarios, GaussianNoiseScenarios)
+        ):
             self._kernel = kernel_iteration(
                 rollout,
                 distribution,
@@ -437,10 +448,8 @@ class RS3Controller:
         check_finite(x, "state")
         solved, iterations, risk, h = False, 0, float("nan"), float("nan")
         if self.plan_ is None or self._since_solve >= self.config.steps_per_solve:
-            if self.plan_ is not None and self.policy.time_indexed:
-                shiftable: TimeIndexedDistribution = self.distribution_  # type: ignore[assignment]
-                self.distribution_ = shiftable.shift(self._since_solve, self.horizon)
-                self._elites = self._shifted_elites(self._since_solve)
+            if self.plan_ is not None:
+                self._warm_start(self._since_solve)
             iterations, risk, h = self._solve(x)
             solved = True
             self._since_solve = 0
@@ -494,14 +503,28 @@ class RS3Controller:
             self.multiplier_ = self.constraint.next_multiplier(self.multiplier_, h)
         return search.n_iterations, risk, h
 
-    def _shifted_elites(self, steps: int) -> FloatArray:
-        """The last solve's elites with ``steps`` blocks dropped and the tail refilled."""
-        if self._elites.shape[0] == 0:
-            return self._elites
-        initial = self._initial_distribution.mean
-        return np.stack(
-            [shift_blocks(elite, initial, steps, self.horizon) for elite in self._elites]
-        )
+    def _warm_start(self, steps: int) -> None:
+        """Move the distribution and the carried elites ``steps`` steps on (the paper's shift).
+
+        A time-indexed policy's blocks shift, the tail refilled from the
+        initial distribution; another policy may move its parameters
+        (:meth:`Policy.shift_parameters <rs3kit.policies.Policy.shift_parameters>`,
+        the distribution re-centred there); else both stay.
+        """
+        policy, elites = self.policy, self._elites
+        if policy.time_indexed:
+            shiftable: TimeIndexedDistribution = self.distribution_  # type: ignore[assignment]
+            self.distribution_ = shiftable.shift(steps, self.horizon)
+            initial = self._initial_distribution.mean
+            moved = [shift_blocks(elite, initial, steps, self.horizon) for elite in elites]
+        else:
+            location = policy.shift_parameters(self.distribution_.location, steps)
+            if location is None:
+                return
+            self.distribution_ = self.distribution_.recentred(location)
+            moved = [policy.shift_parameters(elite, steps) for elite in elites]
+        if elites.shape[0]:
+            self._elites = np.stack(moved)  # type: ignore[arg-type]
 
     def _costs(
         self, x0: FloatArray, params: FloatArray, eta: FloatArray, noise: FloatArray

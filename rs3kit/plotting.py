@@ -16,6 +16,7 @@ __all__ = [
     "plot_cost_histogram",
     "plot_risk_fans",
     "plot_risk_measures",
+    "plot_risk_violations",
     "plot_success",
     "plot_trajectories",
     "show_figures",
@@ -541,6 +542,15 @@ def plot_risk_fans(
         if not discs and bounds:
             for limit in bounds[0][1:]:
                 axis.axhline(limit, color="0.3", lw=1.5)
+        if discs:  # the bulk of the paths and the discs, not a rare excursion
+            plane = states[:shown][:, :, list(position)].reshape(-1, 2)
+            table = np.asarray(discs, dtype=float)
+            low = np.minimum(np.percentile(plane, 1, axis=0), (table[:, :2] - table[:, 2:]).min(0))
+            high = np.maximum(
+                np.percentile(plane, 99, axis=0), (table[:, :2] + table[:, 2:]).max(0)
+            )
+            axis.set_xlim(low[0] - 0.2, high[0] + 0.2)
+            axis.set_ylim(low[1] - 0.2, high[1] + 0.2)
         rate = float(violated.mean())
         method = result.method  # type: ignore[attr-defined]
         axis.set_title(f"{method}: {100 * rate:.0f} % of {states.shape[0]} violate", fontsize=10)
@@ -549,7 +559,70 @@ def plot_risk_fans(
             axis.set_aspect("equal", adjustable="box")
     axes[-1].set_xlabel(names[0] if discs else "time [s]")
     if title:
-        figure.suptitle(title)
+        figure.suptitle(title, fontsize=10)
+    figure.tight_layout(rect=(0.0, 0.0, 1.0, 0.98))
+    target = Path(path)
+    figure.savefig(target, dpi=110)
+    plt.close(figure)
+    return target
+
+
+def plot_risk_violations(
+    worst: Sequence[ArrayLike],
+    methods: Sequence[str],
+    path: str | Path,
+    *,
+    names: Sequence[str],
+    title: str | None = None,
+) -> Path:
+    """Each constraint's worst value per episode, method by method (above 0: violated).
+
+    Parameters
+    ----------
+    worst : sequence of array_like of shape (E, n_constraints)
+        One array per method: the worst value of each constraint in each
+        episode.
+    methods : sequence of str
+        The methods' names.
+    path : str or pathlib.Path
+        The PNG to write.
+    names : sequence of str
+        The constraints' names ``(n_constraints,)``.
+    title : str, optional
+        The figure's title.
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+    """
+    plt = _pyplot()
+    arrays = [np.asarray(w, dtype=float) for w in worst]
+    count = len(names)
+    figure, axes = plt.subplots(1, count, figsize=(1.2 + 0.75 * len(methods) * count, 3.6))
+    axes = np.atleast_1d(axes)
+    positions = np.arange(len(methods))
+    for c, (axis, name) in enumerate(zip(axes, names, strict=True)):
+        for m, values in enumerate(arrays):
+            column = values[:, c]
+            jitter = np.random.default_rng(m).uniform(-0.25, 0.25, column.shape[0])
+            colours = np.where(column > 0, "C3", "C0")
+            axis.scatter(m + jitter, column, s=5, c=colours, alpha=0.5, lw=0)
+            share = float((column > 0).mean())
+            axis.text(
+                m,
+                1.02,
+                f"{100 * share:.0f} %",
+                transform=axis.get_xaxis_transform(),
+                ha="center",
+                fontsize=8,
+            )
+        axis.axhline(0.0, color="0.3", lw=1)
+        axis.set_xticks(positions, list(methods), rotation=45, fontsize=8)
+        axis.set_title(name, fontsize=9, pad=14)
+    axes[0].set_ylabel("worst value per episode")
+    if title:
+        figure.suptitle(title, fontsize=10)
     figure.tight_layout()
     target = Path(path)
     figure.savefig(target, dpi=110)

@@ -65,7 +65,8 @@ def test_run_config_is_refused_beside_options_that_pick_a_cell(tmp_path, capsys)
     line = _one_line_error(capsys, _exit_code(["run", "--config", str(tmp_path / "no.toml")]), 2)
     assert "does not exist" in line
     broken = tmp_path / "broken.toml"
-    broken.write_text((folder / "config.toml").read_text().replace("n_samples", "n_sample"))
+    text = (folder / "config.toml").read_text()
+    broken.write_text(text.replace("\nn_samples =", "\nn_sample ="))
     line = _one_line_error(capsys, _exit_code(["run", "--config", str(broken)]), 2)
     assert "[controller] has unknown keys ['n_sample']" in line
 

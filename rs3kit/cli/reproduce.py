@@ -50,7 +50,8 @@ def add_parsers(commands: argparse._SubParsersAction) -> None:
             "(pendulum s = 3, cart-pole s = 2), 200 episodes, with paired-bootstrap intervals "
             "of the CVaR difference. risk TASK: the tasks where risk matters ("
             + ", ".join(RISK_TASK_NAMES)
-            + " or all): RS3, RS3 with the risk constraint, MPPI, CEM and iCEM at an equal "
+            + " or all): RS3, RS3 with the risk constraint, RS3 with spline plans, MPPI, CEM "
+            "and iCEM at an equal "
             "budget, 200 episodes, violation and success rates, cost statistics with bootstrap "
             "intervals, trajectory fans (OUT/risk/TASK). belief NAME: RS3 on a particle "
             "filter's belief, with and without estimation; NAME is one of "
@@ -181,8 +182,9 @@ def _risk_tasks(args: argparse.Namespace) -> int:
         save_risk_result,
         summarise_risk_result,
         task_settings,
+        worst_constraints,
     )
-    from rs3kit.plotting import plot_risk_fans
+    from rs3kit.plotting import plot_risk_fans, plot_risk_violations
 
     names = list(RISK_TASKS) if args.name == "all" else [args.name]
     episodes = args.episodes or (40 if args.quick else 200)
@@ -193,7 +195,7 @@ def _risk_tasks(args: argparse.Namespace) -> int:
         folder = root / name
         claim(
             folder,
-            ("results.json", "fans.png"),
+            ("results.json", "fans.png", "violations.png"),
             what=f"reproduce risk {name}",
             overwrite=args.overwrite,
         )
@@ -248,6 +250,14 @@ def _risk_tasks(args: argparse.Namespace) -> int:
             names=tuple(plane) if task.discs else (bounded[0], ""),  # type: ignore[arg-type]
             title=f"{name}: the first {min(60, episodes)} episodes of each method (red: violated)",
         )
+        worst = [worst_constraints(task, r) for r in results]
+        plot_risk_violations(
+            worst,
+            list(RISK_METHODS),
+            folder / "violations.png",
+            names=task.cost().constraint_names,
+            title=f"{name}: the worst value of each constraint in each episode (above 0: violated)",
+        )
         document = {
             "task": task_settings(task),
             "episodes": episodes,
@@ -256,7 +266,7 @@ def _risk_tasks(args: argparse.Namespace) -> int:
         }
         (folder / "results.json").write_text(json.dumps(document, indent=2))
     shown = listing([f"{root / name}" for name in names], limit=2)
-    print(f"wrote {shown}: results.json, fans.png, the episodes in episodes/")
+    print(f"wrote {shown}: results.json, fans.png, violations.png, the episodes in episodes/")
     return 0
 
 

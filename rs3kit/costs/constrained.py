@@ -114,6 +114,17 @@ class ConstrainedCost(SymbolicCost):
             if hasattr(base, name):
                 setattr(self, name, getattr(base, name))
 
+    @property
+    def constraint_names(self) -> tuple[str, ...]:
+        """A label for each constraint, in order: ``"disc k"``, ``"x_i <= b"``, ``"x_i >= b"``."""
+        names = [f"disc {k} at ({c1:g}, {c2:g})" for k, (c1, c2, _) in enumerate(self.discs)]
+        for state, (lower, upper) in self.bounds.items():
+            if np.isfinite(upper):
+                names.append(f"x[{state}] <= {upper:g}")
+            if np.isfinite(lower):
+                names.append(f"x[{state}] >= {lower:g}")
+        return tuple(names)
+
     def symbolic_constraints(self, x: ca.SX, u: ca.SX) -> ca.SX:
         """The discs' depths, then the bounds' excesses (see the class).
 

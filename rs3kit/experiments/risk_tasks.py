@@ -16,9 +16,10 @@ the straight line to the goal, under an uncertain speed gain and lateral
 drift), ``track`` (the cart-pole swing-up on a finite track, under an
 uncertain pole mass) and ``quadrotor`` (a planar quadrotor through a gap
 between two discs, under an uncertain mass and wind). :data:`RISK_METHODS` are
-five compositions of the same interfaces at an equal budget ``N x M x K x
+six compositions of the same interfaces at an equal budget ``N x M x K x
 T`` (:func:`risk_controller`): RS3 with CVaR(0.9), the same with the risk
-constraint, the risk-neutral MPPI, CEM and iCEM. :func:`run_risk_task`
+constraint, the same with spline plans, the risk-neutral MPPI, CEM and
+iCEM. :func:`run_risk_task`
 runs one on seeded episodes.
 """
 
@@ -38,7 +39,7 @@ from rs3kit._validation import check_positive_int
 from rs3kit.costs import ConstrainedCost, QuadraticCost, wrap_angle
 from rs3kit.dynamics.symbolic import SymbolicDynamics
 from rs3kit.mpc import RS3Config, RS3Controller
-from rs3kit.policies import OpenLoopPolicy
+from rs3kit.policies import OpenLoopPolicy, SplinePolicy
 from rs3kit.risk import CVaR, Expectation, RiskConstraint
 from rs3kit.sampling import AdaptiveGaussian, ColoredGaussian, TruncatedGaussian
 from rs3kit.scenarios import ParameterScenarios
@@ -61,12 +62,13 @@ __all__ = [
     "save_risk_result",
     "summarise_risk_result",
     "task_settings",
+    "worst_constraints",
 ]
 
 FloatArray = NDArray[np.float64]
 
 #: The methods compared on every task, at an equal budget.
-RISK_METHODS: tuple[str, ...] = ("RS3", "RS3-C", "MPPI", "CEM", "iCEM")
+RISK_METHODS: tuple[str, ...] = ("RS3", "RS3-C", "RS3-S", "MPPI", "CEM", "iCEM")
 
 _SYSTEMS = {"unicycle": Unicycle, "cartpole": CartPole, "quadrotor": PlanarQuadrotor}
 
@@ -313,6 +315,9 @@ def risk_controller(task: RiskTask, method: str) -> RS3Controller:
     ``RS3``: CVaR(0.9) of the scenario costs, the exponential shape and a
     truncated Gaussian inside the bounds (RS3's natural-gradient step).
     ``RS3-C``: the same with the task's :class:`~rs3kit.risk.RiskConstraint`.
+    ``RS3-S``: RS3 with a cubic :class:`~rs3kit.policies.SplinePolicy`
+    through ``max(4, T // 4)`` knots per control (the truncated Gaussian
+    over the knot values).
     ``MPPI``: the mean instead of the CVaR (the risk-neutral baseline).
     ``CEM``: the mean, the hard elite fraction 0.1 and the moment refit of
     an :class:`~rs3kit.sampling.AdaptiveGaussian` (variances reset at every
@@ -327,7 +332,7 @@ def risk_controller(task: RiskTask, method: str) -> RS3Controller:
     ----------
     task : RiskTask
         The task.
-    method : {"RS3", "RS3-C", "MPPI", "CEM", "iCEM"}
+    method : {"RS3", "RS3-C", "RS3-S", "MPPI", "CEM", "iCEM"}
         The composition.
 
     Returns
@@ -358,12 +363,16 @@ def risk_controller(task: RiskTask, method: str) -> RS3Controller:
     )
     cost = task.cost()
     policy = OpenLoopPolicy(model.nx, model.nu, horizon)
-    if method in ("RS3", "RS3-C", "MPPI"):
+    if method in ("RS3", "RS3-C", "RS3-S", "MPPI"):
+        blocks = horizon
+        if method == "RS3-S":
+            blocks = max(4, horizon // 4)
+            policy = SplinePolicy(model.nx, model.nu, horizon, blocks)
         distribution = TruncatedGaussian(
-            mean,
-            variance,
-            np.tile(model.control_lower, horizon),
-            np.tile(model.control_upper, horizon),
+            np.tile(task.plan_mean, blocks),
+            np.tile(task.sampling_variance, blocks),
+            np.tile(model.control_lower, blocks),
+            np.tile(model.control_upper, blocks),
         )
         constraint = None
         if method == "RS3-C":
@@ -505,7 +514,7 @@ def run_risk_task(
     ----------
     task : RiskTask
         The task.
-    method : {"RS3", "RS3-C", "MPPI", "CEM", "iCEM"}, default "RS3"
+    method : {"RS3", "RS3-C", "RS3-S", "MPPI", "CEM", "iCEM"}, default "RS3"
         The controller (see :func:`risk_controller`).
     episodes : int, default 20
         Episodes ``seed, seed + 1, ...``.
@@ -685,6 +694,28 @@ def summarise_risk_result(result: RiskTaskResult, *, gamma: float = 0.9) -> dict
         interval = bootstrap_interval(values, statistic) if finite else (np.inf, np.inf)  # type: ignore[arg-type]
         summary[f"{key}_ci"] = [float(interval[0]), float(interval[1])]
     return summary
+
+
+def worst_constraints(task: RiskTask, result: RiskTaskResult) -> FloatArray:
+    """The worst value of each of the task's constraints in each recorded episode.
+
+    Parameters
+    ----------
+    task : RiskTask
+        The task (its constraints depend on the state only).
+    result : RiskTaskResult
+        Recorded episodes (``states`` of shape ``(E, K + 1, nx)``).
+
+    Returns
+    -------
+    ndarray of shape (E, n_constraints)
+        ``max_t g_c(x_t)`` over the states reached (``t >= 1``); positive
+        where the episode broke constraint ``c``.
+    """
+    cost = task.cost()
+    reached = np.asarray(result.states, dtype=np.float64)[:, 1:]
+    controls = np.zeros((*reached.shape[:2], task.model().nu))
+    return cost.constraints(reached, controls).max(axis=1)
 
 
 def task_settings(task: RiskTask) -> dict[str, object]:

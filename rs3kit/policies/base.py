@@ -170,6 +170,38 @@ class Policy(ABC):
             raise ShapeError(message)
         return control[0, 0]
 
+    @property
+    def blocks_are_parameters(self) -> bool:
+        """Whether :meth:`blocks` only lays the parameters out (a reshape or a broadcast).
+
+        True for the built-in laws but :class:`~rs3kit.policies.SplinePolicy`;
+        the compiled kernel that samples the blocks itself needs it.
+        """
+        return True
+
+    def shift_parameters(self, eta: ArrayLike, steps: int) -> FloatArray | None:
+        """The parameters of the same plan ``steps`` steps later, for a warm start.
+
+        Time-indexed policies leave it to the distribution's
+        :meth:`~rs3kit.sampling.TimeIndexedDistribution.shift`; a policy
+        whose parameters are not time blocks may move them here (the
+        controller re-centres its distribution there). None by default: no
+        shift.
+
+        Parameters
+        ----------
+        eta : array_like of shape (D,)
+            Parameters.
+        steps : int
+            Steps applied since the plan was made.
+
+        Returns
+        -------
+        ndarray of shape (D,) or None
+            The moved parameters, or None.
+        """
+        return None
+
     def blocks(self, eta: ArrayLike) -> FloatArray:
         """Lay flattened parameters out as the rollout reads them.
 

@@ -176,6 +176,48 @@ class SamplingDistribution(ABC):
         """
         return self.mean_statistics[: self.dim]
 
+    @property
+    def location(self) -> FloatArray:
+        """Where the distribution is centred, shape ``(D,)``: the mean by default.
+
+        A truncated Gaussian's is its location before truncation. A policy
+        whose parameters are not time blocks (a spline's knots) warm-starts
+        the next solve by moving it (:meth:`recentred`).
+        """
+        return self.mean
+
+    def recentred(self, location: ArrayLike) -> Self:
+        """The same family and spread, centred at another :attr:`location`.
+
+        Parameters
+        ----------
+        location : array_like of shape (D,)
+            The new location (finite).
+
+        Returns
+        -------
+        SamplingDistribution
+            A new distribution.
+
+        Raises
+        ------
+        TypeError
+            If the family cannot be re-centred (the default: the built-in
+            Gaussians, adaptive and truncated, can).
+        ShapeError
+            If ``location`` is not ``(D,)``.
+        ValueError
+            If it is not finite.
+        """
+        array = as_array(location, "location", ndim=1, shape=(self.dim,))
+        check_finite(array, "location")
+        return self._recentred(array)
+
+    def _recentred(self, location: FloatArray) -> Self:
+        """:meth:`recentred` on a validated location (families that can override it)."""
+        message = f"a {type(self).__name__} cannot be re-centred (it defines no _recentred)"
+        raise TypeError(message)
+
     def _with_natural_parameters(self, theta: FloatArray) -> Self:
         """A copy holding the validated natural parameters ``theta`` ``(S,)``."""
         if self._natural_parameters is None:

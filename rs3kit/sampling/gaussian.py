@@ -110,6 +110,10 @@ class Gaussian(TimeIndexedDistribution):
         """
         return self._update(eta, weights, step_size)
 
+    def _recentred(self, location: FloatArray) -> Self:
+        """The same covariance around ``location``."""
+        return self._with_mean(location)
+
     def _with_mean(self, mean: FloatArray) -> Self:
         """A copy with another mean, sharing everything else.
 
@@ -354,6 +358,11 @@ class AdaptiveGaussian(TimeIndexedDistribution):
         shift = updated._mean - self._mean
         variance = updated._variance - shift**2
         return self._with(updated._mean, np.maximum(variance, self._min_variance))
+
+    def _recentred(self, location: FloatArray) -> Self:
+        """The same variances (the initial ones with ``reset_variance``) around ``location``."""
+        variance = self._initial_variance if self.reset_variance else self._variance
+        return self._with(location, variance)
 
     def _shift(self, steps: int, time_steps: int) -> Self:
         """Shift mean and variances, re-initialising the tail (see base class)."""

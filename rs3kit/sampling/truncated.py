@@ -188,6 +188,15 @@ class TruncatedGaussian(TimeIndexedDistribution):
         return self._loc
 
     @property
+    def location(self) -> FloatArray:
+        """The location before truncation (:attr:`loc`), shape ``(D,)``."""
+        return self._loc
+
+    def _recentred(self, location: FloatArray) -> Self:
+        """The same variances and bounds around the location ``location`` (clamped)."""
+        return self._with_loc(location)
+
+    @property
     def variance(self) -> FloatArray:
         """The fixed variances before truncation, shape ``(D,)``."""
         return self._variance

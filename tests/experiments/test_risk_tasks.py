@@ -18,6 +18,7 @@ from rs3kit.experiments.risk_tasks import (
     save_risk_result,
     summarise_risk_result,
 )
+from rs3kit.policies import OpenLoopPolicy, SplinePolicy
 from rs3kit.risk import CVaR, Expectation, RiskConstraint
 from rs3kit.sampling import AdaptiveGaussian, ColoredGaussian, TruncatedGaussian
 from rs3kit.shape import Elite, Exponential
@@ -80,9 +81,11 @@ def test_every_method_is_the_composition_it_names(name: str) -> None:
         search = controller.config.search
         budgets[method] = sum(search.sample_counts) * task.n_scenarios * task.horizon
         kinds = (type(controller.risk), type(controller.shape), type(controller.distribution_))
-        if method in ("RS3", "RS3-C"):
+        if method in ("RS3", "RS3-C", "RS3-S"):
             assert kinds == (CVaR, Exponential, TruncatedGaussian)
             assert (controller.constraint is not None) == (method == "RS3-C")
+            policy = SplinePolicy if method == "RS3-S" else OpenLoopPolicy
+            assert type(controller.policy) is policy
         elif method == "MPPI":
             assert kinds == (Expectation, Exponential, TruncatedGaussian)
         else:
