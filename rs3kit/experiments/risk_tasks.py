@@ -573,10 +573,10 @@ def run_risk_task(
 
 
 def _episodes_chunk(task: RiskTask, method: str, episodes: int, seed: int) -> RiskTaskResult:
-    """A worker's share: ``episodes`` from ``seed``, one thread (the workers share the cores)."""
+    """A pool worker's share: ``episodes`` from ``seed`` on one thread (workers share the cores)."""
     import os
 
-    os.environ["RS3KIT_NUM_THREADS"] = "1"
+    os.environ["RS3KIT_NUM_THREADS"] = "1"  # in the worker process only
     return run_risk_task(task, method, episodes=episodes, seed=seed, record=True)
 
 
@@ -628,7 +628,7 @@ def run_risk_method(
     with Progress(episodes, f"{task.name} {method}", enabled=progress) as bar:
         if workers == 1:
             for first, count in chunks:
-                parts.append(_episodes_chunk(task, method, count, first))
+                parts.append(run_risk_task(task, method, episodes=count, seed=first, record=True))
                 bar.update(count)
         else:
             with _process_pool(workers) as pool:
