@@ -320,8 +320,9 @@ class BatchedRollout(ABC):
         Returns
         -------
         RolloutResult
-            Costs ``(N, M)``, states ``(N, M, T + 1, nx)`` and applied
-            controls ``(N, M, T, nu)``.
+            Costs ``(N, M)``, states ``(N, M, T + 1, nx)``, applied
+            controls ``(N, M, T, nu)`` and the constraints' worst values
+            ``(N, M, n_constraints)``.
         """
         costs, states, applied, violations = self._run(x0, params, controls, noise, record=True)
         if states is None or applied is None:
