@@ -18,9 +18,12 @@ from rs3kit._validation import (
     check_positive_int,
 )
 from rs3kit.compile import (
+    COMPILE_MODES,
     ConstrainedRollout,
     KernelIteration,
     Rollout,
+    TorchIteration,
+    TorchRollout,
     compile_rollout,
     kernel_iteration,
 )
@@ -89,10 +92,11 @@ class RS3Config:
         components allow it (a fused C rollout, a
         :class:`~rs3kit.sampling.TruncatedGaussian` or diagonal Gaussian,
         :class:`~rs3kit.scenarios.GaussianNoiseScenarios`; see
-        :class:`~rs3kit.compile.KernelIteration`). Its random
-        streams (Philox, keyed from the seed) differ from numpy's but have the
-        same distribution; ``False`` draws with numpy's generator, as
-        rs3kit 0.1 did.
+        :class:`~rs3kit.compile.KernelIteration`), or on the torch device
+        with ``backend="torch"`` (:class:`~rs3kit.compile.TorchIteration`). Its random
+        streams (Philox, keyed from the seed; torch's generator) differ from
+        numpy's but have the same distribution; ``False`` draws with numpy's
+        generator, as rs3kit 0.1 did.
     seed : int, default 0
         Seed of the controller's random generator.
     update : {"natural_gradient", "refit"}, default "natural_gradient"
@@ -107,6 +111,20 @@ class RS3Config:
         the next one's, and the last solve's, shifted by the steps applied
         (the tail refilled from the initial distribution's mean), join the
         next solve's first iteration.
+    backend : {"auto", "c", "numpy", "torch"}, default "auto"
+        The backend of the controller's own rollout
+        (:func:`~rs3kit.compile.compile_rollout`): ``"torch"`` runs the
+        model's programs as torch code on ``device`` and, with kernel
+        sampling, the whole iteration there
+        (:class:`~rs3kit.compile.TorchIteration`).
+    device : str, default "cpu"
+        The torch backend's device: ``"cpu"``, ``"cuda"`` or ``"cuda:K"``.
+    dtype : {"float64", "float32"}, default "float64"
+        What the rollouts compute in (the C kernel's iteration is float64
+        only; the torch one takes either).
+    torch_compile : {"none", "step", "rollout", "graph"}, default "none"
+        The torch backend's ``torch.compile`` mode (see
+        :class:`~rs3kit.compile.TorchRollout`).
 
     Examples
     --------
@@ -129,6 +147,10 @@ class RS3Config:
     sample_decay: float = 1.0
     min_samples: int = 2
     keep_elites: int = 0
+    backend: str = "auto"
+    device: str = "cpu"
+    dtype: str = "float64"
+    torch_compile: str = "none"
 
     def __post_init__(self) -> None:
         """Validate the settings (the search ones as :class:`SearchConfig` does)."""
@@ -142,6 +164,25 @@ class RS3Config:
         if self.first_iterations is not None:
             check_positive_int(self.first_iterations, "first_iterations")
         check_positive_int(self.seed, "seed", minimum=0)
+        choices = {
+            "backend": ("auto", "c", "numpy", "torch"),
+            "dtype": ("float64", "float32"),
+            "torch_compile": COMPILE_MODES,
+        }
+        for name, allowed in choices.items():
+            if getattr(self, name) not in allowed:
+                quoted = ", ".join(repr(a) for a in allowed)
+                message = f"{name} must be one of {quoted}, got {getattr(self, name)!r}"
+                raise ValueError(message)
+        if not isinstance(self.device, str):
+            message = f"device must be a string ('cpu', 'cuda', 'cuda:K'), got {self.device!r}"
+            raise TypeError(message)
+        if self.backend != "torch" and (self.device != "cpu" or self.torch_compile != "none"):
+            message = (
+                f"device={self.device!r} and torch_compile={self.torch_compile!r} need "
+                f"backend='torch', got backend={self.backend!r}"
+            )
+            raise ValueError(message)
 
     @property
     def search(self) -> SearchConfig:
@@ -336,10 +377,26 @@ class RS3Controller:
         noise_model = check_noise_model(
             getattr(scenarios, "noise_model", "clipped"), "scenarios.noise_model"
         )
+        config = self.config
+        backend_settings = (config.backend, config.device, config.dtype, config.torch_compile)
         if rollout is None:
             rollout = compile_rollout(
-                dynamics, cost, policy.horizon, policy=policy, noise_model=noise_model
+                dynamics,
+                cost,
+                policy.horizon,
+                policy=policy,
+                noise_model=noise_model,
+                backend=config.backend,  # type: ignore[arg-type]
+                device=config.device,
+                dtype=config.dtype,
+                torch_compile=config.torch_compile,
             )
+        elif backend_settings != ("auto", "cpu", "float64", "none"):
+            message = (
+                "config.backend, device, dtype and torch_compile choose the controller's own "
+                "rollout: with rollout= given, pass them to compile_rollout instead"
+            )
+            raise ValueError(message)
         elif not isinstance(rollout, Rollout):
             message = (
                 "rollout must follow the Rollout protocol (a call (x0, params, blocks, "
@@ -368,11 +425,15 @@ class RS3Controller:
         self.rollout = rollout
         self.callback = callback
         self.constraint = _checked_constraint(constraint, rollout)
-        self._kernel: KernelIteration | None = None
+        self._kernel: KernelIteration | TorchIteration | None = None
         moves = policy.shift_parameters(distribution.location, 0) is not None
         if moves and not policy.time_indexed:
             distribution.recentred(distribution.location)  # warm starts move it: fail now if not
-        kernel_blocks = policy.time_indexed and policy.blocks_are_parameters
+        # The C kernel reads time blocks of the candidates; the torch
+        # iteration also broadcasts the one block of a policy that is not
+        # time-indexed (a network).
+        on_device = isinstance(rollout, TorchRollout)
+        kernel_blocks = policy.blocks_are_parameters and (policy.time_indexed or on_device)
         if (
             self.config.kernel_sampling
             and kernel_blocks
@@ -468,8 +529,10 @@ class RS3Controller:
     def _solve(self, x: FloatArray) -> tuple[int, float, float]:
         """Run the search from ``x``; store the plan; return iterations, risk and its ``h``."""
         search = self._search_configs[self._solves == 0]
-        # The last iteration's scenarios (x0, params, weights, noise), to score the plan.
-        drawn: list[tuple[FloatArray, FloatArray, FloatArray | None, FloatArray]] = []
+        # The last iteration's scenarios (x0, params, weights, and what gives
+        # its noise: read once, after the loop), to score the plan.
+        drawn: list[tuple[FloatArray, FloatArray, FloatArray | None, Callable[[], FloatArray]]]
+        drawn = []
         if self._kernel is not None:
             draw = self._kernel_draw(x, drawn)
         else:
@@ -488,7 +551,8 @@ class RS3Controller:
         self.distribution_ = result.averaged
         self.plan_ = result.averaged.mean.copy()
         self._solves += 1
-        x0, params, weights, noise = drawn[0]
+        x0, params, weights, last_noise = drawn[0]
+        noise = last_noise()
         if noise.ndim == 4:
             noise = noise[0]
         if self._kernel is not None:
@@ -560,7 +624,8 @@ class RS3Controller:
                 rng=self._rng,
                 n_candidates=None if config.common_random_numbers else n,
             )
-            drawn[:] = [(scenarios.x0, scenarios.params, scenarios.weights, scenarios.noise)]
+            noise = scenarios.noise
+            drawn[:] = [(scenarios.x0, scenarios.params, scenarios.weights, lambda: noise)]
             costs, violations = self._costs(scenarios.x0, scenarios.params, eta, scenarios.noise)
             risks = self.risk(costs, scenarios.weights)
             return eta, self._constrained(risks, violations, scenarios.weights), None
@@ -570,7 +635,7 @@ class RS3Controller:
     def _kernel_draw(self, x: FloatArray, drawn: list) -> _Draw:
         """Draw in the kernel: only the initial conditions come from numpy."""
         config = self.config
-        kernel: KernelIteration = self._kernel  # type: ignore[assignment]
+        kernel: KernelIteration | TorchIteration = self._kernel  # type: ignore[assignment]
         source: GaussianNoiseScenarios = self.scenarios  # type: ignore[assignment]
 
         def draw(
@@ -587,7 +652,7 @@ class RS3Controller:
                 rng=self._rng,
                 carried=carried,
             )
-            drawn[:] = [(x0, params, weights, result.noise)]
+            drawn[:] = [(x0, params, weights, lambda: result.noise)]
             if self.constraint is not None:
                 risks = self._constrained(result.risks, result.violations, weights)
                 return result.eta, risks, None

@@ -229,8 +229,12 @@ def test_violation_risk_rejects_bad_arrays() -> None:
 
 
 def _controller(
-    constraint: RiskConstraint | None, *, kernel: bool = True, horizon: int = 20
+    constraint: RiskConstraint | None, *, kernel: bool | str = True, horizon: int = 20
 ) -> RS3Controller:
+    """The unicycle past the discs; ``kernel="torch"``: the iteration on the torch backend."""
+    if kernel == "torch":
+        pytest.importorskip("torch")
+    backend = "torch" if kernel == "torch" else "auto"
     model = Unicycle()
     return RS3Controller(
         model,
@@ -245,7 +249,13 @@ def _controller(
         Exponential(0.3),
         Expectation(),
         ParameterScenarios([0.05, 0.05], model.nominal_parameters, [0.1, 0.0, 0.0, 0.2]),
-        RS3Config(n_samples=256, n_scenarios=16, first_iterations=25, kernel_sampling=kernel),
+        RS3Config(
+            n_samples=256,
+            n_scenarios=16,
+            first_iterations=25,
+            kernel_sampling=bool(kernel),
+            backend=backend,
+        ),
         constraint=constraint,
     )
 
@@ -262,13 +272,15 @@ def _violation_rate(controller: RS3Controller, plan: np.ndarray, seed: int) -> f
     return float((violations.max(axis=2) > 0).mean())
 
 
-@pytest.mark.parametrize("kernel", [True, False])
-def test_an_active_risk_constraint_changes_the_plan_and_lowers_violations(kernel: bool) -> None:
+@pytest.mark.parametrize("kernel", [True, False, "torch"])
+def test_an_active_risk_constraint_changes_the_plan_and_lowers_violations(kernel) -> None:
     start = np.array([0.8, 0.0, 0.0])  # 0.4 m before the first disc's edge
     free = _controller(None, kernel=kernel)
     free.reset(seed=11)
     free.act(start)
     bounded = _controller(RiskConstraint(level=0.9, penalty=1e4), kernel=kernel)
+    if kernel == "torch":
+        assert type(bounded._kernel).__name__ == "TorchIteration"
     bounded.reset(seed=11)
     _, info = bounded.act(start)
     assert np.isfinite(info.violation_risk)

@@ -12,7 +12,10 @@ numpy translation of the same graph serves where no C compiler is
 available. :class:`KernelIteration` runs a whole search iteration of the
 controller in one call of the fused kernel: Philox-random candidates and
 noise, the rollouts and the built-in risks. :func:`step_function` gives the
-CasADi function of a model's step, for Jacobians.
+CasADi function of a model's step, for Jacobians. With
+``backend="torch"`` the same programs run as torch code on a CPU or a GPU
+(:class:`TorchRollout`), and :class:`TorchIteration` runs the search
+iteration on that device; torch is imported only when one is made.
 """
 
 from rs3kit.compile.graph import step_function
@@ -20,8 +23,11 @@ from rs3kit.compile.iteration import IterationDraw, KernelIteration, kernel_iter
 from rs3kit.compile.protocol import ConstrainedRollout, RecordingRollout, Rollout, RolloutResult
 from rs3kit.compile.rollout import CompiledRollout, CompiledStep, compile_rollout, compile_step
 from rs3kit.compile.stepped import SteppedRollout
+from rs3kit.compile.torch_backend import COMPILE_MODES, TorchRollout
+from rs3kit.compile.torch_iteration import TorchDraw, TorchIteration
 
 __all__ = [
+    "COMPILE_MODES",
     "CompiledRollout",
     "CompiledStep",
     "ConstrainedRollout",
@@ -31,6 +37,9 @@ __all__ = [
     "Rollout",
     "RolloutResult",
     "SteppedRollout",
+    "TorchDraw",
+    "TorchIteration",
+    "TorchRollout",
     "compile_rollout",
     "compile_step",
     "kernel_iteration",

@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import ctypes
 import functools
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -47,6 +47,9 @@ from rs3kit.sampling.gaussian import AdaptiveGaussian, Gaussian
 from rs3kit.sampling.truncated import TruncatedGaussian
 from rs3kit.shape.base import ShapeFunction
 from rs3kit.shape.functions import Exponential
+
+if TYPE_CHECKING:
+    from rs3kit.compile.torch_iteration import TorchIteration
 
 __all__ = ["IterationDraw", "KernelIteration", "kernel_iteration", "normal_box"]
 
@@ -608,14 +611,16 @@ def kernel_iteration(
     *,
     per_candidate: bool,
     shape: ShapeFunction | None = None,
-) -> KernelIteration | None:
+) -> KernelIteration | TorchIteration | None:
     """The kernel iteration for these components, or ``None`` if one is not supported.
 
     Parameters
     ----------
     rollout : object
-        The controller's rollout; only a :class:`CompiledRollout` with the C
-        backend qualifies.
+        The controller's rollout: a :class:`CompiledRollout` with the C
+        backend in float64 (a :class:`KernelIteration`) or a
+        :class:`~rs3kit.compile.TorchRollout` (a
+        :class:`~rs3kit.compile.TorchIteration`, on its device).
     distribution : SamplingDistribution
         The sampling distribution: a :class:`~rs3kit.sampling.TruncatedGaussian`,
         a diagonal :class:`~rs3kit.sampling.Gaussian` or an
@@ -633,9 +638,17 @@ def kernel_iteration(
 
     Returns
     -------
-    KernelIteration or None
+    KernelIteration, TorchIteration or None
         ``None`` when the numpy path must be used.
     """
+    from rs3kit.compile.torch_backend import TorchRollout
+
+    if isinstance(rollout, TorchRollout):
+        if noise_std is None or normal_box(distribution) is None:
+            return None
+        from rs3kit.compile.torch_iteration import TorchIteration
+
+        return TorchIteration(rollout, risk, noise_std, per_candidate=per_candidate, shape=shape)
     if not isinstance(rollout, CompiledRollout) or rollout._library is None:
         return None
     if rollout.dtype != "float64":

@@ -41,7 +41,7 @@ from rs3kit.policies.symbolic import SymbolicPolicy
 __all__ = ["CompiledRollout", "CompiledStep", "compile_rollout", "compile_step"]
 
 FloatArray = NDArray[np.float64]
-Backend = Literal["auto", "c", "numpy"]
+Backend = Literal["auto", "c", "numpy", "torch"]
 
 _DOUBLE_P = ctypes.POINTER(ctypes.c_double)
 _warned_fallback = False
@@ -514,6 +514,8 @@ def compile_rollout(
     stepped: bool = False,
     dtype: str = "float64",
     noise_model: str = "clipped",
+    device: str = "cpu",
+    torch_compile: str = "none",
 ) -> RecordingRollout:
     """Build the fastest batched rollout of a model, a cost and a policy.
 
@@ -537,13 +539,16 @@ def compile_rollout(
         Steps per rollout ``T``; the policy's horizon when a policy is given
         (the fused kernel itself takes ``T`` at run time, so rollouts of other
         horizons reuse the same build).
-    backend : {"auto", "c", "numpy"}, default "auto"
+    backend : {"auto", "c", "numpy", "torch"}, default "auto"
         For a symbolic model: ``"c"``, generated C compiled with the system
         compiler (error if there is none); ``"numpy"``, the vectorised numpy
         translation of the same graph; ``"auto"``, C when a compiler builds
         it, else numpy with one :class:`~rs3kit.exceptions.FallbackWarning`
-        (an untranslated operation is an error with every backend). A
-        numeric model runs its own code whatever the backend.
+        (an untranslated operation is an error with every backend);
+        ``"torch"``, the same graph as torch code on ``device``
+        (:class:`~rs3kit.compile.TorchRollout`: a symbolic model and cost,
+        any policy; torch must be installed). A numeric model runs its own
+        code whatever the backend, except ``"torch"``, which refuses it.
     strict : bool, default False
         Build without FMA contraction and with scalar libm, so that the C
         kernel rounds exactly like the numpy backend: bit-identical for
@@ -583,10 +588,18 @@ def compile_rollout(
         actuator's limit would). It must be the scenario source's
         (:attr:`~rs3kit.scenarios.ScenarioSource.noise_model`) and, for a
         faithful model, the plant's (:func:`~rs3kit.sim.simulate`).
+    device : str, default "cpu"
+        Where the torch backend computes: ``"cpu"``, ``"cuda"`` or
+        ``"cuda:K"`` (the other backends run on the CPU only).
+    torch_compile : {"none", "step", "rollout", "graph"}, default "none"
+        For ``backend="torch"``: ``torch.compile`` the time step or the
+        whole rollout, or replay the compiled steps as one CUDA graph (see
+        :class:`~rs3kit.compile.TorchRollout` and the guide's section on the
+        torch backend); ``"none"`` runs eagerly.
 
     Returns
     -------
-    CompiledRollout or SteppedRollout
+    CompiledRollout, SteppedRollout or TorchRollout
         Call it with ``(x0, params, blocks, noise)``.
 
     Raises
@@ -615,6 +628,18 @@ def compile_rollout(
     if dtype not in ("float64", "float32"):
         message = f"dtype must be 'float64' or 'float32', got {dtype!r}"
         raise ValueError(message)
+    if backend not in ("auto", "c", "numpy", "torch"):
+        message = f"backend must be 'auto', 'c', 'numpy' or 'torch', got {backend!r}"
+        raise ValueError(message)
+    if backend != "torch" and (device != "cpu" or torch_compile != "none"):
+        message = (
+            f"device={device!r} and torch_compile={torch_compile!r} apply to backend='torch' "
+            f"only, got backend={backend!r}"
+        )
+        raise ValueError(message)
+    if backend == "torch" and (strict or stepped):
+        message = "strict and stepped apply to the C and numpy backends, not to backend='torch'"
+        raise ValueError(message)
     if dtype == "float32" and backend == "numpy":
         message = "dtype='float32' needs the C backend (the numpy backend computes in float64)"
         raise ValueError(message)
@@ -632,6 +657,19 @@ def compile_rollout(
         if policy.horizon != horizon:
             message = f"horizon={horizon} is not the policy's horizon {policy.horizon}"
             raise ValueError(message)
+    if backend == "torch":
+        from rs3kit.compile.torch_backend import torch_rollout_of
+
+        return torch_rollout_of(
+            dynamics,
+            cost,
+            horizon,
+            policy,
+            device=device,
+            dtype=dtype,
+            torch_compile=torch_compile,
+            noise_model=noise_model,
+        )
     fused = (
         isinstance(dynamics, SymbolicDynamics)
         and isinstance(cost, SymbolicCost)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -115,6 +116,30 @@ class Policy(ABC):
         blocks = as_array(eta_t, "eta_t", ndim=2, shape=(states.shape[0], self.block_size))
         check_finite(blocks, "eta_t")
         return states, blocks
+
+    def act_tensor(self, x: Any, eta_t: Any) -> Any:
+        """The law on torch tensors, for the torch rollout (``backend="torch"``).
+
+        By default the tensors go to numpy, through :meth:`act_batch`, and
+        back to the device: right for any policy, but a round trip per time
+        step. A policy written in torch overrides it to stay on the device
+        (:class:`~rs3kit.policies.NeuralPolicy` does).
+
+        Parameters
+        ----------
+        x : torch.Tensor of shape (N, M, nx)
+            States, on the rollout's device and dtype.
+        eta_t : torch.Tensor of shape (N, block_size)
+            Each candidate's parameters at this step.
+
+        Returns
+        -------
+        torch.Tensor of shape (N, M, nu)
+            The planned controls, on ``x``'s device and dtype.
+        """
+        states = x.detach().cpu().double().numpy()
+        blocks = eta_t.detach().cpu().double().numpy()
+        return x.new_tensor(np.asarray(self.act_batch(states, blocks), dtype=np.float64))
 
     @property
     def dim(self) -> int:

@@ -220,6 +220,26 @@ class NeuralPolicy(Policy):
             raise ShapeError(message)
         return result
 
+    def act_tensor(self, x: Any, eta_t: Any) -> Any:
+        """Each candidate's network on its states, on the tensors' device (the torch rollout).
+
+        Parameters
+        ----------
+        x : torch.Tensor of shape (N, M, nx)
+            States.
+        eta_t : torch.Tensor of shape (N, D)
+            Each candidate's flattened weights.
+
+        Returns
+        -------
+        torch.Tensor of shape (N, M, nu)
+            The planned controls, in ``x``'s dtype.
+        """
+        torch = self._torch
+        with torch.no_grad():
+            out = self._batched(eta_t.to(self._dtype), x.to(self._dtype))
+        return out.to(x.dtype)
+
     def __repr__(self) -> str:
         """Summarise the policy."""
         return f"NeuralPolicy({type(self.module).__name__}, D={self.dim}, dtype={self.dtype!r})"
