@@ -9,8 +9,10 @@
 #
 # Here, once (needs pip and the package index of this machine):
 #     bash benchmarks/gpu_device.sh pack        # writes .device/site (git-ignored)
-# Then with the device tool, carrying .device, in one call of about 8 minutes:
-#     run(command="bash benchmarks/gpu_device.sh run", carry=[".device"], timeout_s=600)
+# (.gitignore lists /.device/.) Then with the device tool, carrying .device, in
+# one call of at most 8 minutes (the steps' timeouts add up to 480 s), which
+# leaves a 15-minute device budget room for a shorter rerun (MAX_SIZE=262144):
+#     run(command="bash benchmarks/gpu_device.sh run", carry=[".device"], timeout_s=540)
 # It runs the GPU tests and every torch test on CUDA's machine, then
 # benchmarks/gpu.py on the GPU (rollouts at N x M = 1024 .. 10^6, T = 100,
 # against the C kernel on the machine's 16 cores; the iteration; the MPC
@@ -22,7 +24,6 @@ cd "$(dirname "$0")/.."
 case "${1:-}" in
 pack)
     set -e
-    grep -qx '/.device/' .git/info/exclude 2>/dev/null || echo '/.device/' >>.git/info/exclude
     rm -rf .device && mkdir -p .device/wheels .device/site
     python3 -m pip download -q --no-deps --only-binary=:all: --python-version 3.12 \
         --implementation cp --platform manylinux_2_28_x86_64 --platform manylinux_2_17_x86_64 \
@@ -56,9 +57,9 @@ run)
         python3 -c "import torch, casadi; print('torch', torch.__version__, 'cuda', torch.cuda.is_available(), 'casadi', casadi.__version__)"
         # The GPU tests, then every torch test with the GPU present (warnings
         # of this torch's own internals are not errors here).
-        timeout 240 python3 -m pytest -q -p no:cacheprovider -W "ignore::DeprecationWarning" \
-            -m gpu tests/compile/test_torch_gpu.py
         timeout 120 python3 -m pytest -q -p no:cacheprovider -W "ignore::DeprecationWarning" \
+            -m gpu tests/compile/test_torch_gpu.py
+        timeout 60 python3 -m pytest -q -p no:cacheprovider -W "ignore::DeprecationWarning" \
             tests/compile/test_torch_backend.py tests/compile/test_torch_iteration.py
         timeout 300 python3 benchmarks/gpu.py --device "${DEVICE:-cuda}" --repeat 5 \
             --max-size "${MAX_SIZE:-1000000}" --out "$OUT"

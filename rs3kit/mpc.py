@@ -20,8 +20,10 @@ from rs3kit._validation import (
 from rs3kit.compile import (
     COMPILE_MODES,
     ConstrainedRollout,
+    IterationDraw,
     KernelIteration,
     Rollout,
+    TorchDraw,
     TorchIteration,
     TorchRollout,
     compile_rollout,
@@ -652,13 +654,20 @@ class RS3Controller:
                 rng=self._rng,
                 carried=carried,
             )
-            drawn[:] = [(x0, params, weights, lambda: result.noise)]
+            drawn[:] = [(x0, params, weights, lambda: _plan_noise(result))]
             if self.constraint is not None:
                 risks = self._constrained(result.risks, result.violations, weights)
                 return result.eta, risks, None
             return result.eta, result.risks, result.weights
 
         return draw
+
+
+def _plan_noise(draw: IterationDraw | TorchDraw) -> FloatArray:
+    """The noise a plan is scored on: the shared noise, or the first candidate's."""
+    if isinstance(draw, TorchDraw):
+        return draw.shared_noise()  # only that part leaves the device
+    return draw.noise if draw.noise.ndim == 3 else draw.noise[0]
 
 
 def _checked_constraint(

@@ -677,6 +677,13 @@ def compile_rollout(
         and not stepped
     )
     if not fused:
+        if dtype != "float64":
+            message = (
+                f"dtype={dtype!r} needs the fused C kernel (a symbolic model, cost and policy) "
+                "or backend='torch'; the stepped rollout of a numeric component computes in "
+                "float64"
+            )
+            raise ValueError(message)
         from rs3kit.compile.stepped import SteppedRollout
         from rs3kit.policies.open_loop import OpenLoopPolicy
 

@@ -18,6 +18,7 @@ optional.
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -116,7 +117,11 @@ def torch_device(device: str) -> Any:
     ):
         message = f"device must be 'cpu', 'cuda' or 'cuda:K', got {device!r}"
         raise ValueError(message)
-    resolved = torch.device(device)
+    try:
+        resolved = torch.device(device)
+    except RuntimeError as error:
+        message = f"device must be 'cpu', 'cuda' or 'cuda:K', got {device!r}"
+        raise ValueError(message) from error
     if resolved.type == "cuda":
         if not torch.cuda.is_available():
             message = (
@@ -488,11 +493,16 @@ class _GraphedRollout:
     The first call of a shape runs the rollout twice on a side stream (which
     compiles the step), captures a third run into a graph with static input
     buffers, and keeps it; later calls copy their inputs into those buffers,
-    replay, and return copies of the outputs.
+    replay, and return copies of the outputs (a replay overwrites the
+    graph's own). The graphs share one memory pool; the least recently used
+    is dropped beyond ``_MAX_GRAPHS`` shapes (a changing ``N``, as iCEM's
+    decaying sample count gives, captures one per size).
     """
 
     def __init__(self) -> None:
-        self._graphs: dict[tuple[Any, ...], tuple[Any, list[Tensor], tuple[Any, ...]]] = {}
+        self._graphs: OrderedDict[tuple[Any, ...], tuple[Any, list[Tensor], tuple[Any, ...]]]
+        self._graphs = OrderedDict()
+        self._pool: Any = None
 
     def __call__(
         self,
@@ -507,32 +517,49 @@ class _GraphedRollout:
         torch = import_torch()
         inputs = [x0, params, controls] + ([] if noise is None else [noise])
         key = (tuple(tuple(t.shape) for t in inputs), tuple(sorted(options.items())))
-        entry = self._graphs.get(key)
-        if entry is None:
-            if len(self._graphs) >= _MAX_GRAPHS:
-                self._graphs.clear()
-            static = [t.clone() for t in inputs]
+        with torch.cuda.device(x0.device):
+            entry = self._graphs.get(key)
+            if entry is None:
+                entry = self._capture(stage, terminal, inputs, noise is None, options)
+                self._graphs[key] = entry
+                if len(self._graphs) > _MAX_GRAPHS:
+                    self._graphs.popitem(last=False)
+            else:
+                self._graphs.move_to_end(key)
+            graph, static, outputs = entry
+            for buffer, value in zip(static, inputs, strict=True):
+                buffer.copy_(value)
+            graph.replay()
+            return tuple(None if t is None else t.clone() for t in outputs)
 
-            def call() -> tuple[Any, ...]:
-                arguments = static + ([] if noise is not None else [None])
-                return torch_rollout(stage, terminal, *arguments, **options)
+    def _capture(
+        self,
+        stage: TorchProgram,
+        terminal: TorchProgram,
+        inputs: list[Tensor],
+        no_noise: bool,
+        options: dict[str, Any],
+    ) -> tuple[Any, list[Tensor], tuple[Any, ...]]:
+        """Warm up on a side stream, then capture one rollout on static buffers."""
+        torch = import_torch()
+        static = [t.clone() for t in inputs]
 
-            side = torch.cuda.Stream(device=x0.device)
-            side.wait_stream(torch.cuda.current_stream(x0.device))
-            with torch.cuda.stream(side):
-                for _ in range(2):
-                    call()
-            torch.cuda.current_stream(x0.device).wait_stream(side)
-            graph = torch.cuda.CUDAGraph()
-            with torch.cuda.graph(graph):
-                outputs = call()
-            entry = (graph, static, outputs)
-            self._graphs[key] = entry
-        graph, static, outputs = entry
-        for buffer, value in zip(static, inputs, strict=True):
-            buffer.copy_(value)
-        graph.replay()
-        return tuple(None if t is None else t.clone() for t in outputs)
+        def call() -> tuple[Any, ...]:
+            arguments = static + ([None] if no_noise else [])
+            return torch_rollout(stage, terminal, *arguments, **options)
+
+        side = torch.cuda.Stream()
+        side.wait_stream(torch.cuda.current_stream())
+        with torch.cuda.stream(side):
+            for _ in range(2):
+                call()
+        torch.cuda.current_stream().wait_stream(side)
+        if self._pool is None:
+            self._pool = torch.cuda.graph_pool_handle()
+        graph = torch.cuda.CUDAGraph()
+        with torch.cuda.graph(graph, pool=self._pool):
+            outputs = call()
+        return graph, static, outputs
 
 
 class TorchRollout(BatchedRollout):

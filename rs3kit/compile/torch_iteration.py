@@ -28,8 +28,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rs3kit._quantile import CUMULATIVE_WEIGHT_TOL, _rank
-from rs3kit._validation import check_std
+from rs3kit._validation import as_array, check_finite, check_std
 from rs3kit.compile.iteration import normal_box
+from rs3kit.compile.rollout import scenario_inputs
 from rs3kit.compile.torch_backend import TorchRollout, import_torch
 from rs3kit.exceptions import ShapeError
 from rs3kit.risk.base import RiskMeasure
@@ -66,23 +67,27 @@ def truncated_normal(
     Returns
     -------
     torch.Tensor of shape (n, D)
-        The samples, inside the box. A coordinate with a lower bound above
-        the location is drawn from the mirrored interval, whose CDF values
-        lie below one half, so that far tails keep their precision.
+        The samples, inside the box. A coordinate whose interval lies mostly
+        above the location (``a + b > 0`` in standard units, as in the C
+        kernel) is drawn from the mirrored interval, whose CDF values lie
+        below one half, so that far tails keep their precision.
     """
     torch = import_torch()
     a = (lower - loc) / scale
     b = (upper - loc) / scale
-    flip = a > 0
+    flip = (a + b) > 0  # the interval lies mostly above the location (NaN: unbounded)
     low = torch.where(flip, -b, a)
     high = torch.where(flip, -a, b)
-    p_low, p_high = torch.special.ndtr(low), torch.special.ndtr(high)
+    # Phi through erfc: torch.special.ndtr goes through erf and underflows to
+    # zero below about 1e-17, where the mirrored tails live.
+    p_low, p_high = (0.5 * torch.special.erfc(-v * math.sqrt(0.5)) for v in (low, high))
     u = torch.rand((n, loc.shape[0]), generator=generator, dtype=loc.dtype, device=loc.device)
     u = u.clamp_(_U_LOW, _U_HIGH)
     z = torch.special.ndtri(p_low + u * (p_high - p_low))
-    z = torch.where(flip, -z, z)
-    z = torch.maximum(torch.minimum(z, b), a)  # rounding at the ends
-    return loc + scale * z
+    z = torch.maximum(torch.minimum(z, high), low)  # rounding at the ends
+    samples = loc + scale * torch.where(flip, -z, z)
+    # The last-bit rounding of the affine map, as the C kernel and numpy clip it.
+    return torch.maximum(torch.minimum(samples, upper), lower)
 
 
 def torch_risk(risk: RiskMeasure, costs: Tensor) -> Tensor | None:
@@ -183,6 +188,18 @@ class TorchDraw:
     def noise(self) -> FloatArray:
         """Ndarray of shape (M, T, nu) or (N, M, T, nu): the control noise."""
         return self._host("noise")
+
+    def shared_noise(self) -> FloatArray:
+        """The noise of the first candidate (all of it when shared), copied alone.
+
+        Returns
+        -------
+        ndarray of shape (M, T, nu)
+            What the controller scores its plan on.
+        """
+        noise = self._tensors["noise"]
+        first = noise if noise.dim() == 3 else noise[0]
+        return first.to("cpu", dtype=import_torch().float64).numpy()
 
     @functools.cached_property
     def violations(self) -> FloatArray:
@@ -397,13 +414,32 @@ class TorchIteration:
             The risks.
         violations : ndarray of shape (N, M, n_constraints)
             The worst value of each constraint along each trajectory.
+
+        Raises
+        ------
+        ShapeError
+            If an array has the wrong shape.
+        ValueError
+            If an input is not finite.
         """
         torch = self._torch
         rollout = self.rollout
-        x0_t, params_t = self._scenarios(x0, params)
-        eta_t = rollout.tensor(eta, dtype=torch.float64)
+        policy = rollout.policy
+        dim = rollout.block * (
+            1 if policy is not None and not policy.time_indexed else rollout.horizon
+        )
+        candidates = as_array(eta, "eta", ndim=2, shape=(None, dim))
+        check_finite(candidates, "eta")
+        x0_c, params_c, noise_c = scenario_inputs(
+            rollout.dynamics, rollout.horizon, candidates.shape[0], x0, params, noise
+        )
+        if noise_c is None:
+            message = "noise is required: the (M, T, nu) or (N, M, T, nu) the candidates ran with"
+            raise ValueError(message)
+        x0_t, params_t = self._scenarios(x0_c, params_c)
+        eta_t = rollout.tensor(candidates, dtype=torch.float64)
         costs, violations, _, _ = rollout.run(
-            x0_t, params_t, self._blocks(eta_t), rollout.tensor(noise)
+            x0_t, params_t, self._blocks(eta_t), rollout.tensor(noise_c)
         )
         risks = self._risks(costs, weights)[1]
         return risks, violations.to("cpu", dtype=torch.float64).numpy()

@@ -181,7 +181,13 @@ def run_config_toml(config: RunConfig) -> str:
     return toml_text(document, header=header)
 
 
-def _table(data: dict[str, Any], name: str, keys: tuple[str, ...], origin: str) -> dict[str, Any]:
+def _table(
+    data: dict[str, Any],
+    name: str,
+    keys: tuple[str, ...],
+    origin: str,
+    defaulted: tuple[str, ...] = (),
+) -> dict[str, Any]:
     table = data.get(name)
     if not isinstance(table, dict):
         message = f"{origin}: needs a [{name}] table"
@@ -190,7 +196,7 @@ def _table(data: dict[str, Any], name: str, keys: tuple[str, ...], origin: str) 
     if unknown:
         message = f"{origin}: [{name}] has unknown keys {sorted(unknown)} (known: {list(keys)})"
         raise ValueError(message)
-    missing = [key for key in keys if key not in table and key not in _OPTIONAL]
+    missing = [key for key in keys if key not in table and key not in (*_OPTIONAL, *defaulted)]
     if missing:
         message = f"{origin}: [{name}] lacks {missing}"
         raise ValueError(message)
@@ -229,8 +235,16 @@ def read_run_config(text: str, *, origin: str = "the run configuration") -> RunC
         raise ValueError(message)
     run = _table(data, "run", ("episodes", "seed", "risk", "settings"), origin)
     task = _table(data, "task", _TASK_KEYS, origin)
+    # Settings added to RS3Config after a file was written take their
+    # defaults, which reproduce what that run did.
     controller = dict(
-        _table(data, "controller", (*_POLICY_KEYS, *_SEARCH_KEYS, "step_size"), origin)
+        _table(
+            data,
+            "controller",
+            (*_POLICY_KEYS, *_SEARCH_KEYS, "step_size"),
+            origin,
+            defaulted=_SEARCH_KEYS,
+        )
     )
     step = controller.pop("step_size")
     if not isinstance(step, dict):

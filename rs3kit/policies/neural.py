@@ -185,7 +185,11 @@ class NeuralPolicy(Policy):
         }
 
     def _forward(self, flat: Any, x: Any) -> Any:
-        return self._torch.func.functional_call(self.module, self._unflatten(flat), (x,))
+        tensors = self._unflatten(flat)
+        # The module's buffers (running statistics, say) on the states' device.
+        for name, buffer in self.module.named_buffers():
+            tensors[name] = buffer.to(x.device)
+        return self._torch.func.functional_call(self.module, tensors, (x,))
 
     def act_batch(self, x: ArrayLike, eta_t: ArrayLike) -> FloatArray:
         """Each candidate's network on its ``M`` states, all candidates at once.

@@ -181,13 +181,34 @@ def test_a_diverged_trajectory_costs_infinity_in_torch() -> None:
 
 # torch's inductor warns about its own deprecated internals while it compiles.
 @pytest.mark.filterwarnings("ignore::DeprecationWarning")
-def test_compiled_step_agrees_with_eager() -> None:
-    model, cost, horizon, controls, x0, params, noise = _case(Pendulum, 7, per_candidate=False)
+@pytest.mark.parametrize("mode", ["step", "rollout"])
+def test_compiled_rollouts_agree_with_eager(mode: str) -> None:
+    model, cost, _, controls, x0, params, noise = _case(Pendulum, 7, per_candidate=False)
+    horizon = 12 if mode == "step" else 3  # "rollout" compiles every step: keep it short
+    controls, noise = controls[:, :horizon], noise[:, :horizon]
     eager = compile_rollout(model, cost, horizon, backend="torch")
-    compiled = compile_rollout(model, cost, horizon, backend="torch", torch_compile="step")
+    compiled = compile_rollout(model, cost, horizon, backend="torch", torch_compile=mode)
     np.testing.assert_allclose(
         compiled(x0, params, controls, noise), eager(x0, params, controls, noise), rtol=1e-12
     )
+    # Other inputs of the same shapes, through the compiled code again.
+    moved = (x0 + 0.1, params * 1.01, controls - 0.2, -noise)
+    np.testing.assert_allclose(compiled(*moved), eager(*moved), rtol=1e-12)
+
+
+@pytest.mark.parametrize("system", [Pendulum, CartPole], ids=lambda s: s.__name__)
+def test_unclipped_noise_agrees_with_the_c_kernel(system) -> None:
+    model, cost, horizon, controls, x0, params, noise = _case(system, 8, per_candidate=False)
+    settings = {"noise_model": "unclipped"}
+    reference = compile_rollout(model, cost, horizon, backend="c", **settings)
+    rollout = compile_rollout(model, cost, horizon, backend="torch", **settings)
+    assert rollout.noise_model == "unclipped"
+    expected = reference.trajectories(x0, params, 3 * controls, 5 * noise)
+    result = rollout.trajectories(x0, params, 3 * controls, 5 * noise)
+    np.testing.assert_allclose(result.costs, expected.costs, rtol=1e-10)
+    # Applied controls leave the bounds by the noise, as the C kernel's do.
+    np.testing.assert_allclose(result.controls, expected.controls, rtol=1e-10, atol=1e-10)
+    assert (np.abs(result.controls) > model.control_upper).any()
 
 
 def test_the_generated_source_reads_one_line_per_node() -> None:
@@ -205,6 +226,7 @@ def test_the_generated_source_reads_one_line_per_node() -> None:
     ("kwargs", "error", "match"),
     [
         ({"backend": "torch", "device": "tpu"}, ValueError, "device must be 'cpu', 'cuda'"),
+        ({"backend": "torch", "device": "cuda:x"}, ValueError, "device must be 'cpu', 'cuda'"),
         ({"backend": "c", "device": "cuda"}, ValueError, "apply to backend='torch' only"),
         ({"backend": "torch", "torch_compile": "yes"}, ValueError, "torch_compile must be"),
         ({"backend": "torch", "strict": True}, ValueError, "strict and stepped"),
@@ -226,6 +248,17 @@ def test_cuda_without_a_gpu_says_so() -> None:
             3,
             backend="torch",
             device="cuda",
+        )
+
+
+def test_float32_for_a_stepped_rollout_is_refused() -> None:
+    with pytest.raises(ValueError, match="dtype='float32' needs the fused C kernel"):
+        compile_rollout(
+            Pendulum(),
+            QuadraticCost([1.0, 1.0], [0.0], [0.0, 0.0]),
+            4,
+            policy=_Saturated(2, 1, 4),
+            dtype="float32",
         )
 
 

@@ -85,13 +85,14 @@ def test_cuda_compiled_rollouts_agree_with_eager(mode: str) -> None:
         model, cost, horizon, backend="torch", device="cuda", torch_compile=mode
     )
     expected = eager(x0, params, controls, noise)
-    np.testing.assert_allclose(compiled(x0, params, controls, noise), expected, rtol=1e-9)
-    # A second call replays (graph) or reuses (step) with new inputs.
-    np.testing.assert_allclose(
-        compiled(x0, params, controls + 0.1, noise),
-        eager(x0, params, controls + 0.1, noise),
-        rtol=1e-9,
-    )
+    first = compiled(x0, params, controls, noise)
+    np.testing.assert_allclose(first, expected, rtol=1e-9)
+    # Every input changed, same shapes: a replay must read them all.
+    moved = (x0 + 0.1, params * 1.01, controls - 0.2, -noise)
+    np.testing.assert_allclose(compiled(*moved), eager(*moved), rtol=1e-9)
+    # The first result is a copy: later replays do not overwrite it.
+    np.testing.assert_array_equal(first, compiled(x0, params, controls, noise))
+    np.testing.assert_allclose(first, expected, rtol=1e-9)
 
 
 def test_the_graphed_iteration_matches_the_eager_one() -> None:
@@ -119,7 +120,9 @@ def test_the_graphed_iteration_matches_the_eager_one() -> None:
     np.testing.assert_allclose(risks[1], risks[0], rtol=1e-9)
 
 
-def test_the_controller_on_cuda_is_reproducible_and_swings_up() -> None:
+@pytest.mark.filterwarnings("ignore::DeprecationWarning")
+@pytest.mark.parametrize("mode", ["none", "graph"])
+def test_the_controller_on_cuda_is_reproducible_and_swings_up(mode: str) -> None:
     model, horizon = Pendulum(), 20
     cost = QuadraticCost([3.0, 0.01], [0.01], [0.0, 0.0], angles=(0,))
 
@@ -138,7 +141,12 @@ def test_the_controller_on_cuda_is_reproducible_and_swings_up() -> None:
             CVaR(0.9),
             ControlNoise(std=[0.5], params=model.nominal_parameters),
             RS3Config(
-                n_samples=256, first_iterations=20, backend="torch", device="cuda", dtype="float32"
+                n_samples=256,
+                first_iterations=20,
+                backend="torch",
+                device="cuda",
+                dtype="float32",
+                torch_compile=mode,
             ),
         )
 

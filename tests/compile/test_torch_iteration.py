@@ -24,8 +24,28 @@ COST = QuadraticCost([3.0, 0.01], [0.01], [0.0, 0.0], angles=(0,))
 
 @pytest.mark.parametrize(
     ("low", "high"),
-    [(-1.0, 2.0), (0.5, 3.0), (-np.inf, -1.5), (2.0, np.inf), (5.0, 8.0), (-np.inf, np.inf)],
-    ids=["two-sided", "above-the-mean", "upper-only", "lower-only", "far-tail", "unbounded"],
+    [
+        (-1.0, 2.0),
+        (0.5, 3.0),
+        (-np.inf, -1.5),
+        (2.0, np.inf),
+        (5.0, 8.0),
+        (20.3, 21.0),
+        (-30.0, -29.3),
+        (0.3, 0.3 + 1e-9),
+        (-np.inf, np.inf),
+    ],
+    ids=[
+        "two-sided",
+        "above-the-location",
+        "upper-only",
+        "lower-only",
+        "tail",
+        "far-upper-tail",
+        "far-lower-tail",
+        "narrow",
+        "unbounded",
+    ],
 )
 def test_truncated_normal_has_scipys_distribution(low: float, high: float) -> None:
     loc, scale = 0.3, 1.0
@@ -36,6 +56,9 @@ def test_truncated_normal_has_scipys_distribution(low: float, high: float) -> No
     assert np.all(samples >= low)
     assert np.all(samples <= high)
     assert np.isfinite(samples).all()
+    if high - low < 1e-6:  # scipy's moments of a 1e-9 box are rounding noise
+        np.testing.assert_allclose(samples.mean(), (low + high) / 2, atol=1e-9)
+        return
     reference = stats.truncnorm((low - loc) / scale, (high - loc) / scale, loc=loc, scale=scale)
     assert stats.kstest(samples, reference.cdf).pvalue > 1e-3
     np.testing.assert_allclose(samples.mean(), reference.mean(), atol=4 * reference.std() / 141)
@@ -93,8 +116,8 @@ def _scenarios(m: int = 6):
 
 
 @pytest.mark.parametrize("per_candidate", [False, True], ids=["shared", "per_candidate"])
-def test_an_iteration_scores_what_it_drew_like_the_numpy_path(per_candidate: bool) -> None:
-    rollout, iteration = _iteration(per_candidate)
+def test_an_iteration_scores_what_it_drew_like_the_c_kernel(per_candidate: bool) -> None:
+    _, iteration = _iteration(per_candidate)
     assert isinstance(iteration, TorchIteration)
     distribution = TruncatedGaussian(
         np.full(T, 1.0), np.full(T, 2.0), np.full(T, -3.0), np.full(T, 3.0)
@@ -118,11 +141,16 @@ def test_an_iteration_scores_what_it_drew_like_the_numpy_path(per_candidate: boo
     assert np.all(draw.eta <= 3.0)
     lead = (32, 6) if per_candidate else (6,)
     assert draw.noise.shape == (*lead, T, 1)
-    # The same candidates and noise through the numpy-facing rollout and the measure.
-    costs = rollout(x0, params, draw.eta[:, :, None], draw.noise)
-    np.testing.assert_allclose(draw.costs, costs, rtol=1e-12)
-    np.testing.assert_allclose(draw.risks, CVaR(0.9)(costs), rtol=1e-12)
-    np.testing.assert_allclose(draw.weights, Exponential(0.1)(draw.risks), rtol=1e-12)
+    # The same candidates and noise through the C kernel and the measure.
+    costs = compile_rollout(Pendulum(), COST, T, backend="c")(
+        x0, params, draw.eta[:, :, None], draw.noise
+    )
+    np.testing.assert_allclose(draw.costs, costs, rtol=1e-10)
+    np.testing.assert_allclose(draw.risks, CVaR(0.9)(costs), rtol=1e-10)
+    np.testing.assert_allclose(draw.weights, Exponential(0.1)(draw.risks), rtol=1e-9)
+    np.testing.assert_array_equal(
+        draw.shared_noise(), draw.noise[0] if per_candidate else draw.noise
+    )
     risks, violations = iteration.evaluate(
         draw.eta[:4], x0, params, None, draw.noise[:4] if per_candidate else draw.noise
     )
@@ -150,6 +178,29 @@ def test_an_iteration_is_reproducible_from_the_seed_and_draws_the_noise_std() ->
     # 200 x 10 noise values of standard deviation 0.5.
     assert abs(noise.std() - 0.5) < 0.03
     assert abs(noise.mean()) < 0.04
+
+
+@pytest.mark.parametrize("risk", [Expectation(), CVaR(0.5)], ids=repr)
+def test_an_overflowing_sum_of_finite_costs_is_rescaled_as_the_measure_does(risk) -> None:
+    _, iteration = _iteration(risk=risk)
+    costs = torch.tensor([[1e308, 1e308, 1e308], [1.0, np.inf, 2.0]], dtype=torch.float64)
+    _, risks = iteration._risks(costs, None)
+    np.testing.assert_allclose(risks, risk(costs.numpy()), rtol=1e-12)
+    assert risks[0] == pytest.approx(1e308)
+    assert risks[1] == np.inf
+
+
+def test_evaluate_names_bad_shapes() -> None:
+    from rs3kit.exceptions import ShapeError
+
+    _, iteration = _iteration()
+    x0, params = _scenarios(4)
+    with pytest.raises(ShapeError, match="noise must have shape"):
+        iteration.evaluate(np.zeros((2, T)), x0, params, None, np.zeros((1, T, 1)))
+    with pytest.raises(ShapeError, match="eta"):
+        iteration.evaluate(np.zeros((2, T + 1)), x0, params, None, np.zeros((4, T, 1)))
+    with pytest.raises(ValueError, match="eta"):
+        iteration.evaluate(np.full((2, T), np.nan), x0, params, None, np.zeros((4, T, 1)))
 
 
 def test_weighted_scenarios_and_other_measures_reduce_in_numpy() -> None:
@@ -251,5 +302,12 @@ def test_a_neural_policy_searches_on_the_torch_device() -> None:
     controls = [first.act(state)[0] for _ in range(2)]
     again = controller()
     np.testing.assert_array_equal([again.act(state)[0] for _ in range(2)], controls)
-    # The plan's risk is the rollout's, scored on the numpy side.
-    assert np.isfinite(first.act(state)[1].risk)
+    # The search moved the weights, and the plan's risk is the stepped
+    # rollout's CVaR of the new weights on the same scenarios.
+    assert np.abs(first.plan_ - policy.initial_parameters()).max() > 1e-3
+    x0, params = np.tile(state, (8, 1)), np.tile(model.nominal_parameters, (8, 1))
+    noise = 0.5 * np.random.default_rng(0).normal(size=(8, T, 1))
+    risks, _ = first._kernel.evaluate(first.plan_[None], x0, params, None, noise)
+    stepped = compile_rollout(model, COST, T, policy=policy)
+    expected = CVaR(0.9)(stepped(x0, params, policy.blocks(first.plan_[None]), noise))
+    np.testing.assert_allclose(risks, expected, rtol=1e-9)

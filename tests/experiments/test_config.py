@@ -81,6 +81,15 @@ def test_bad_files_name_the_table_and_key(edit, match) -> None:
         read_run_config(text.replace(old, new, 1), origin="my.toml")
 
 
+def test_a_file_written_before_newer_settings_reads_with_their_defaults() -> None:
+    config = RunConfig(load_settings("hand").setup("pendulum", 1.0))
+    text = run_config_toml(config)
+    newer = ("backend", "device", "dtype", "torch_compile", "keep_elites", "sample_decay")
+    lines = [line for line in text.splitlines() if line.split(" = ")[0] not in newer]
+    assert len(lines) == len(text.splitlines()) - len(newer)
+    assert read_run_config("\n".join(lines) + "\n") == config
+
+
 def test_a_missing_file_is_a_clear_error(tmp_path) -> None:
     with pytest.raises(ValueError, match="does not exist"):
         load_run_config(tmp_path / "none.toml")
