@@ -29,6 +29,7 @@ MODULES = {
     "rs3kit.sim": "Closed-loop simulation",
     "rs3kit.envs": "Gymnasium environments",
     "rs3kit.experiments": "The paper's experiments",
+    "rs3kit.baselines.sdpg": "The SDPG baseline",
     "rs3kit.plotting": "Figures",
     "rs3kit.testing": "Contract checks",
     "rs3kit.exceptions": "Exceptions and warnings",

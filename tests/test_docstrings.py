@@ -25,6 +25,7 @@ MODULES = [
     "rs3kit.sim",
     "rs3kit.envs",
     "rs3kit.experiments",
+    "rs3kit.baselines.sdpg",
     "rs3kit.plotting",
     "rs3kit.demo",
     "rs3kit.cli",
