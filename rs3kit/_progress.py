@@ -47,6 +47,8 @@ class Progress:
     enabled : bool, default True
         ``False`` shows nothing (the library's default: only the command
         line asks for progress).
+    unit : str, default "ep"
+        The bar's unit.
     """
 
     def __init__(
@@ -57,6 +59,7 @@ class Progress:
         stream: IO[str] | None = None,
         interval: float = 5.0,
         enabled: bool = True,
+        unit: str = "ep",
     ) -> None:
         self.total = int(total)
         self.desc = desc
@@ -73,7 +76,7 @@ class Progress:
         if enabled and callable(isatty) and isatty():
             from tqdm import tqdm
 
-            self._bar = tqdm(total=self.total, desc=desc, unit="ep", file=self.stream)
+            self._bar = tqdm(total=self.total, desc=desc, unit=unit, file=self.stream)
 
     def __enter__(self) -> Progress:
         """Start counting.

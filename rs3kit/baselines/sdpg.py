@@ -38,8 +38,10 @@ __all__ = [
     "SDPGCritic",
     "cvar_of_returns",
     "load_actor",
+    "load_checkpoint",
     "quantile_huber_loss",
     "save_actor",
+    "save_checkpoint",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -427,11 +429,14 @@ def quantile_huber_loss(online: Tensor, target: Tensor, kappa: float = 1.0) -> T
     y = target.detach()
     k = theta.shape[1]
     tau = (torch.arange(k, dtype=theta.dtype, device=theta.device) + 0.5) / k
-    u = y[:, :, None] - theta[:, None, :]  # (B, K', K)
-    absolute = u.abs()
-    huber = torch.where(absolute <= kappa, 0.5 * u * u, kappa * (absolute - 0.5 * kappa))
-    weight = (tau[None, None, :] - (u.detach() < 0).to(u.dtype)).abs()
-    return (weight * huber / kappa).sum(dim=2).mean()
+    online_j, target_i = theta[:, None, :], y[:, :, None]
+    shape = (theta.shape[0], y.shape[1], k)
+    # The fused Huber of u_ij = y_i - theta_j; the weight |tau_j - 1{u_ij < 0}|.
+    huber = torch.nn.functional.huber_loss(
+        online_j.expand(shape), target_i.expand(shape), reduction="none", delta=kappa
+    )
+    weight = torch.where(target_i < online_j.detach(), 1.0 - tau, tau)
+    return (weight * huber).sum(dim=2).mean() / kappa
 
 
 def cvar_of_returns(samples: Tensor, tail: int) -> Tensor:
@@ -739,6 +744,135 @@ class SDPG:
             np.asarray(after),
             weight if weight == 0 else gamma ** len(window),
         )
+
+
+def _replay_state(replay: _Replay) -> dict[str, Any]:
+    """The filled part of the replay, in storage order, as tensors."""
+    arrays = {
+        "states": replay.states,
+        "actions": replay.actions,
+        "returns": replay.returns,
+        "next_states": replay.next_states,
+        "bootstrap": replay.bootstrap,
+    }
+    state: dict[str, Any] = {
+        k: torch.from_numpy(v[: replay.size].copy()) for k, v in arrays.items()
+    }
+    state["position"] = replay.position
+    return state
+
+
+def _load_replay(replay: _Replay, state: dict[str, Any]) -> None:
+    """Refill a replay from :func:`_replay_state`'s output."""
+    size = state["states"].shape[0]
+    if size > replay.capacity:
+        message = f"the checkpoint's replay holds {size} transitions, more than {replay.capacity}"
+        raise ValueError(message)
+    for name in ("states", "actions", "returns", "next_states", "bootstrap"):
+        getattr(replay, name)[:size] = state[name].numpy()
+    replay.size, replay.position = size, int(state["position"])
+
+
+def save_checkpoint(
+    agent: SDPG, path: str | Path, rng: np.random.Generator, **metadata: Any
+) -> Path:
+    """Write everything training needs to go on: networks, optimisers, replay, generators.
+
+    Resuming from a checkpoint taken between episodes (``on_episode`` of
+    :meth:`SDPG.train`) continues exactly as the uninterrupted run would.
+
+    Parameters
+    ----------
+    agent : SDPG
+        The agent.
+    path : str or Path
+        The file (``.pt``).
+    rng : numpy.random.Generator
+        The training generator (its state is stored).
+    **metadata
+        JSON values stored beside it.
+
+    Returns
+    -------
+    Path
+        The file written.
+    """
+    target = Path(path)
+    payload = {
+        "config": agent.config.to_dict(),
+        "spec": {"nx": agent.nx, "nu": agent.nu, "angles": list(agent.angles)},
+        "networks": {
+            name: getattr(agent, name).state_dict()
+            for name in ("actor", "critic", "target_actor", "target_critic")
+        },
+        "optimisers": {
+            "actor": agent.actor_optimizer.state_dict(),
+            "critic": agent.critic_optimizer.state_dict(),
+        },
+        "replay": _replay_state(agent.replay),
+        "counters": {"steps": agent.steps, "episodes": agent.episodes, "updates": agent.updates},
+        "generator": agent.generator.get_state(),
+        "rng": json.dumps(rng.bit_generator.state),
+        "metadata": json.loads(json.dumps(metadata)),
+    }
+    temporary = target.with_suffix(target.suffix + ".tmp")
+    torch.save(payload, temporary)
+    temporary.replace(target)  # a crash mid-write leaves the last checkpoint whole
+    return target
+
+
+def load_checkpoint(agent: SDPG, path: str | Path) -> tuple[np.random.Generator, dict[str, Any]]:
+    """Restore an agent from :func:`save_checkpoint`'s file.
+
+    Parameters
+    ----------
+    agent : SDPG
+        An agent made with the same dimensions and config.
+    path : str or Path
+        The file.
+
+    Returns
+    -------
+    rng : numpy.random.Generator
+        The training generator, in its saved state.
+    metadata : dict
+        What was stored beside it.
+
+    Raises
+    ------
+    ValueError
+        If the file is not a checkpoint or was made with other settings.
+    """
+    source = Path(path)
+    try:
+        payload = torch.load(source, weights_only=True)
+        config = SDPGConfig.from_dict(payload["config"])
+        spec = payload["spec"]
+    except (OSError, KeyError, TypeError, RuntimeError) as error:
+        message = f"{source} is not an SDPG checkpoint: {error}"
+        raise ValueError(message) from error
+    expected = {"nx": agent.nx, "nu": agent.nu, "angles": list(agent.angles)}
+    if config != agent.config or spec != expected:
+        message = (
+            f"{source} was trained with other settings ({spec}, {config}); "
+            f"this agent has {expected}, {agent.config}"
+        )
+        raise ValueError(message)
+    for name, state in payload["networks"].items():
+        getattr(agent, name).load_state_dict(state)
+    agent.actor_optimizer.load_state_dict(payload["optimisers"]["actor"])
+    agent.critic_optimizer.load_state_dict(payload["optimisers"]["critic"])
+    _load_replay(agent.replay, payload["replay"])
+    counters = payload["counters"]
+    agent.steps, agent.episodes, agent.updates = (
+        int(counters["steps"]),
+        int(counters["episodes"]),
+        int(counters["updates"]),
+    )
+    agent.generator.set_state(payload["generator"])
+    rng = np.random.default_rng()
+    rng.bit_generator.state = json.loads(payload["rng"])
+    return rng, payload.get("metadata", {})
 
 
 def save_actor(actor: SDPGActor, path: str | Path, **metadata: Any) -> Path:

@@ -6,7 +6,8 @@ that holds another run), 1 for a failure while running. ``--debug`` shows the
 traceback instead.
 
 The commands live in their own modules: :mod:`rs3kit.cli.run`,
-:mod:`rs3kit.cli.reproduce` (with ``report``) and :mod:`rs3kit.cli.tune`;
+:mod:`rs3kit.cli.reproduce` (with ``report``), :mod:`rs3kit.cli.tune` and
+:mod:`rs3kit.cli.train` (the SDPG baseline);
 :mod:`rs3kit.cli._common` holds the argument types and the output folders.
 """
 
@@ -17,7 +18,7 @@ import sys
 from collections.abc import Sequence
 
 from rs3kit import __version__
-from rs3kit.cli import reproduce, run, tune
+from rs3kit.cli import reproduce, run, train, tune
 from rs3kit.cli._common import Parser, UsageError, level, seed
 from rs3kit.experiments.settings import DEFAULT_SETTINGS
 
@@ -41,6 +42,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_parser(commands)
     reproduce.add_parsers(commands)
     tune.add_parser(commands)
+    train.add_parser(commands)
     demo = commands.add_parser(
         "demo",
         help="minimise the CVaR and the mean of (u - xi)^2, xi ~ Exponential(1)",
@@ -126,6 +128,8 @@ def _dispatch(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
         return reproduce.report(args)
     if args.command == "tune":
         return tune.tune(command, args)
+    if args.command == "train":
+        return train.train(args)
     return _demo(args)
 
 

@@ -216,3 +216,35 @@ def test_training_is_reproducible_from_the_seeds() -> None:
         agent.train(env, 150, rng=np.random.default_rng(9))
         weights.append(torch.nn.utils.parameters_to_vector(agent.actor.parameters()))
     assert torch.equal(weights[0], weights[1])
+
+
+def test_training_resumed_from_a_checkpoint_is_the_uninterrupted_run(tmp_path) -> None:
+    from rs3kit.baselines.sdpg import load_checkpoint, save_checkpoint
+
+    env = _pendulum()
+    config = SDPGConfig(hidden=(8, 8), batch_size=16, warmup=50, replay_size=250)
+
+    def agent() -> SDPG:
+        return SDPG(2, 1, [-10.0], [10.0], angles=(0,), config=config, seed=2)
+
+    straight = agent()
+    straight_returns = straight.train(env, 300, rng=np.random.default_rng(1))
+    first = agent()
+    rng = np.random.default_rng(1)
+    path = tmp_path / "checkpoint.pt"
+    # Interrupted after two episodes (the replay has wrapped round by then: 250 < 300).
+    early = first.train(
+        env, 200, rng=rng, on_episode=lambda a, _: save_checkpoint(a, path, rng, note="x")
+    )
+    resumed = agent()
+    rng_back, metadata = load_checkpoint(resumed, path)
+    assert metadata == {"note": "x"}
+    assert resumed.steps == 200
+    later = resumed.train(env, 100, rng=rng_back)
+    assert early + later == straight_returns
+    for name in ("actor", "critic", "target_actor", "target_critic"):
+        mine = getattr(resumed, name).state_dict()
+        for key, value in getattr(straight, name).state_dict().items():
+            assert torch.equal(mine[key], value), (name, key)
+    with pytest.raises(ValueError, match="other settings"):
+        load_checkpoint(SDPG(2, 1, [-10.0], [10.0], angles=(0,), seed=2), path)

@@ -1,0 +1,73 @@
+"""``rs3kit train sdpg``: a tiny run, its files, resumption and its errors."""
+
+import json
+
+import pytest
+
+pytest.importorskip("torch")
+pytest.importorskip("gymnasium")
+from rs3kit.baselines.sdpg import load_actor
+from rs3kit.cli import main
+
+TINY = ["--hidden", "8", "8", "--checkpoint-every", "1"]
+
+
+def test_train_writes_an_actor_and_resumes_to_more_steps(tmp_path, capsys) -> None:
+    out = tmp_path / "run"
+    argv = ["train", "sdpg", "pendulum", "--noise", "1", "--out", str(out), *TINY]
+    assert main([*argv, "--steps", "300"]) == 0
+    printed = capsys.readouterr().out
+    assert "SDPG on the pendulum: noise s = 1 (unclipped), 300 steps in all, seed 0" in printed
+    assert f"wrote {out}: actor.pt, checkpoint.pt, training.json (3 episodes" in printed
+    summary = json.loads((out / "training.json").read_text())
+    assert summary["steps"] == 300
+    assert len(summary["returns"]) == 3
+    actor, metadata = load_actor(out / "actor.pt")
+    assert metadata["command"].startswith("rs3kit train sdpg pendulum --noise 1")
+    assert metadata["seed"] == 0
+    assert metadata["wall_seconds"] > 0
+    assert (actor.first.out_features, actor.second.out_features) == (8, 8)
+    # The same command with more steps goes on from the checkpoint.
+    assert main([*argv, "--steps", "400"]) == 0
+    assert "resuming at step 300" in capsys.readouterr().out
+    resumed = json.loads((out / "training.json").read_text())
+    assert resumed["steps"] == 400
+    assert resumed["returns"][:3] == summary["returns"]
+    assert len(resumed["returns"]) == 4
+
+
+def test_other_settings_in_a_trained_folder_are_refused(tmp_path, capsys) -> None:
+    out = tmp_path / "run"
+    argv = ["train", "sdpg", "pendulum", "--out", str(out), "--steps", "100", *TINY]
+    assert main([*argv, "--noise", "1"]) == 0
+    capsys.readouterr()
+    assert main([*argv, "--noise", "2"]) == 2
+    error = capsys.readouterr().err.strip()
+    assert error.count("\n") == 0
+    assert "holds a run with other settings (differing: noise)" in error
+    assert main([*argv, "--noise", "2", "--overwrite"]) == 0
+    assert json.loads((out / "settings.json").read_text())["noise"] == 2.0
+
+
+def test_foreign_files_are_never_replaced(tmp_path, capsys) -> None:
+    (tmp_path / "actor.pt").write_text("mine")
+    argv = ["train", "sdpg", "cartpole", "--noise", "1", "--out", str(tmp_path), "--steps", "10"]
+    assert main(argv) == 2
+    assert "but did not write" in capsys.readouterr().err
+    assert (tmp_path / "actor.pt").read_text() == "mine"
+
+
+@pytest.mark.parametrize(
+    ("argv", "match"),
+    [
+        (["train", "sdpg", "pendulum"], "--noise"),
+        (["train", "sdpg", "acrobot", "--noise", "1"], "invalid choice"),
+        (["train", "sdpg", "pendulum", "--noise", "-1"], "noise"),
+        (["train", "sdpg", "pendulum", "--noise", "1", "--steps", "0"], "steps"),
+    ],
+)
+def test_bad_arguments_are_one_line(argv, match, capsys) -> None:
+    with pytest.raises(SystemExit) as exit_:
+        main(argv)
+    assert exit_.value.code == 2
+    assert match in capsys.readouterr().err
