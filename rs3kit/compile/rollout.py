@@ -205,6 +205,19 @@ class BatchedRollout(ABC):
     block: int
     noise_model: str
 
+    def _inputs(
+        self, x0: ArrayLike, params: ArrayLike | None, controls: ArrayLike, noise: ArrayLike | None
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray | None]:
+        """Validate and lay out the inputs as C-contiguous float64 arrays."""
+        controls_array = as_array(
+            controls, "controls", ndim=3, shape=(None, self.horizon, self.block)
+        )
+        check_finite(controls_array, "controls")
+        x0_array, params_array, noise_array = scenario_inputs(
+            self.dynamics, self.horizon, controls_array.shape[0], x0, params, noise
+        )
+        return x0_array, params_array, np.ascontiguousarray(controls_array), noise_array
+
     @abstractmethod
     def _run(
         self,
@@ -413,19 +426,6 @@ class CompiledRollout(BatchedRollout):
                 *([ctypes.c_void_p] * 4),
             ]
             self._kernel = kernel
-
-    def _inputs(
-        self, x0: ArrayLike, params: ArrayLike | None, controls: ArrayLike, noise: ArrayLike | None
-    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray | None]:
-        """Validate and lay out the inputs as C-contiguous float64 arrays."""
-        controls_array = as_array(
-            controls, "controls", ndim=3, shape=(None, self.horizon, self.block)
-        )
-        check_finite(controls_array, "controls")
-        x0_array, params_array, noise_array = scenario_inputs(
-            self.dynamics, self.horizon, controls_array.shape[0], x0, params, noise
-        )
-        return x0_array, params_array, np.ascontiguousarray(controls_array), noise_array
 
     def _run(
         self,

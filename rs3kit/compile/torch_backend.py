@@ -26,9 +26,9 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rs3kit._validation import as_array, check_finite, check_noise_model
+from rs3kit._validation import check_noise_model
 from rs3kit.compile.graph import OPS, Program
-from rs3kit.compile.rollout import BatchedRollout, scenario_inputs
+from rs3kit.compile.rollout import BatchedRollout
 from rs3kit.costs.symbolic import SymbolicCost
 from rs3kit.dynamics.symbolic import SymbolicDynamics
 from rs3kit.exceptions import CompilationError, ShapeError
@@ -735,19 +735,6 @@ class TorchRollout(BatchedRollout):
                 record=record,
                 compiled=self._compile_step,
             )
-
-    def _inputs(
-        self, x0: ArrayLike, params: ArrayLike | None, controls: ArrayLike, noise: ArrayLike | None
-    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray | None]:
-        """Validate the inputs as the other rollouts do."""
-        controls_array = as_array(
-            controls, "controls", ndim=3, shape=(None, self.horizon, self.block)
-        )
-        check_finite(controls_array, "controls")
-        x0_array, params_array, noise_array = scenario_inputs(
-            self.dynamics, self.horizon, controls_array.shape[0], x0, params, noise
-        )
-        return x0_array, params_array, controls_array, noise_array
 
     def _run(
         self,
