@@ -36,6 +36,7 @@ __all__ = [
     "SDPGActor",
     "SDPGConfig",
     "SDPGCritic",
+    "actor_controller",
     "cvar_of_returns",
     "load_actor",
     "load_checkpoint",
@@ -873,6 +874,33 @@ def load_checkpoint(agent: SDPG, path: str | Path) -> tuple[np.random.Generator,
     rng = np.random.default_rng()
     rng.bit_generator.state = json.loads(payload["rng"])
     return rng, payload.get("metadata", {})
+
+
+def actor_controller(actor: SDPGActor) -> Any:
+    """A trained actor as a fixed-policy controller for rs3kit's simulators.
+
+    Parameters
+    ----------
+    actor : SDPGActor
+        The actor (switched to ``eval()``: batch norm uses its statistics).
+
+    Returns
+    -------
+    PolicyController
+        ``act(state (nx,)) -> control (nu,)`` through a
+        :class:`~rs3kit.policies.NeuralPolicy` (float32, the actor's dtype);
+        ``run_setup(setup, episodes, controller=...)`` evaluates it on Table
+        1's plant and seeds.
+    """
+    from rs3kit.mpc import PolicyController
+    from rs3kit.policies import NeuralPolicy
+
+    if not isinstance(actor, SDPGActor):
+        message = f"actor must be an SDPGActor, got {type(actor).__name__}"
+        raise TypeError(message)
+    actor.eval()
+    policy = NeuralPolicy(actor, actor.nx, actor.nu, 1, dtype="float32")
+    return PolicyController(policy, policy.initial_parameters())
 
 
 def save_actor(actor: SDPGActor, path: str | Path, **metadata: Any) -> Path:

@@ -17,8 +17,9 @@ import numpy as np
 
 from rs3kit._validation import check_noise_model, check_positive_int, check_real
 from rs3kit.costs import QuadraticCost
+from rs3kit.dynamics.base import Dynamics
 from rs3kit.dynamics.symbolic import SymbolicDynamics
-from rs3kit.mpc import RS3Config, RS3Controller
+from rs3kit.mpc import PolicyController, RS3Config, RS3Controller
 from rs3kit.policies import LinearFeedbackPolicy, OpenLoopPolicy, Policy
 from rs3kit.risk import CVaR, Expectation, RiskMeasure, WorstCase
 from rs3kit.sampling import (
@@ -486,24 +487,35 @@ def make_controller(setup: ComparisonSetup, risk: RiskMeasure | None = None) -> 
     )
 
 
-def run_episode(setup: ComparisonSetup, controller: RS3Controller, seed: int) -> Trajectory:
+def run_episode(
+    setup: ComparisonSetup,
+    controller: RS3Controller | PolicyController,
+    seed: int,
+    *,
+    model: Dynamics | None = None,
+) -> Trajectory:
     """One seeded episode of a setting.
 
     Parameters
     ----------
     setup : ComparisonSetup
         The setting.
-    controller : RS3Controller
-        The controller (reset with ``seed``).
+    controller : RS3Controller or PolicyController
+        The controller (reset with ``seed``): anything with ``act`` and
+        ``reset``, an RS3 controller or a trained policy (SDPG's actor).
     seed : int
         Seeds the plant's noise and the controller, as independent streams.
+    model : Dynamics, optional
+        The plant: the RS3 controller's model by default, else the setting's
+        (:func:`make_model`).
 
     Returns
     -------
     Trajectory
         The episode.
     """
-    model = controller.dynamics
+    if model is None:
+        model = controller.dynamics if isinstance(controller, RS3Controller) else make_model(setup)
     plant_rng, controller_seed = episode_streams(seed)
     return simulate(
         model,
@@ -525,6 +537,7 @@ def run_setup(
     risk: RiskMeasure | None = None,
     seed: int = 1000,
     progress: bool = False,
+    controller: PolicyController | None = None,
 ) -> tuple[Evaluation, list[Trajectory]]:
     """Evaluate a setting over seeded episodes.
 
@@ -541,6 +554,11 @@ def run_setup(
     progress : bool, default False
         Show the progress on stderr (a bar on a terminal, else a line every few
         seconds).
+    controller : PolicyController, optional
+        Evaluate this fixed policy (a trained SDPG actor,
+        :func:`rs3kit.baselines.sdpg.actor_controller`) on the same plant,
+        seeds and cost instead of the setting's RS3 controller (``risk`` is
+        then unused).
 
     Returns
     -------
@@ -549,11 +567,18 @@ def run_setup(
     trajectories : list of Trajectory
         The episodes.
     """
-    controller = make_controller(setup, risk)
+    model = None
+    if controller is None:
+        used: RS3Controller | PolicyController = make_controller(setup, risk)
+    else:
+        if not isinstance(controller, PolicyController):
+            message = f"controller must be a PolicyController, got {type(controller).__name__}"
+            raise TypeError(message)
+        used, model = controller, make_model(setup)
     trajectories: list[Trajectory] = []
 
     def episode(s: int) -> Trajectory:
-        trajectory = run_episode(setup, controller, s)
+        trajectory = run_episode(setup, used, s, model=model)
         trajectories.append(trajectory)
         return trajectory
 

@@ -248,3 +248,25 @@ def test_training_resumed_from_a_checkpoint_is_the_uninterrupted_run(tmp_path) -
             assert torch.equal(mine[key], value), (name, key)
     with pytest.raises(ValueError, match="other settings"):
         load_checkpoint(SDPG(2, 1, [-10.0], [10.0], angles=(0,), seed=2), path)
+
+
+def test_a_trained_actor_is_evaluated_on_table_1s_plant_and_seeds() -> None:
+    from rs3kit.baselines.sdpg import actor_controller
+    from rs3kit.experiments import load_settings, run_setup
+
+    setup = load_settings("tuned").setup("pendulum", 1.0)
+    actor = SDPGActor(2, 1, [-10.0], [10.0], angles=(0,), hidden=(8, 8), seed=1)
+    evaluation, trajectories = run_setup(setup, 2, controller=actor_controller(actor))
+    assert evaluation.costs.shape == (2,)
+    assert list(evaluation.seeds) == [1000, 1001]  # RS3's evaluation seeds
+    for trajectory in trajectories:
+        # Every planned control is the actor's at the state the plant was in.
+        with torch.no_grad():
+            expected = actor(torch.as_tensor(trajectory.states[:-1], dtype=torch.float32))
+        np.testing.assert_allclose(trajectory.planned_controls, expected.numpy(), rtol=1e-6)
+        assert trajectory.states.shape == (setup.steps + 1, 2)
+    # The same seeds give the same plant noise: a second evaluation repeats the first.
+    again, _ = run_setup(setup, 2, controller=actor_controller(actor))
+    np.testing.assert_array_equal(again.costs, evaluation.costs)
+    with pytest.raises(TypeError, match="PolicyController"):
+        run_setup(setup, 1, controller=actor)
