@@ -40,6 +40,7 @@ __all__ = [
     "cvar_of_returns",
     "load_actor",
     "load_checkpoint",
+    "packaged_actors",
     "quantile_huber_loss",
     "save_actor",
     "save_checkpoint",
@@ -83,7 +84,10 @@ class SDPGConfig:
     batch_size : int, default 256
         Transitions per gradient step (P32).
     actor_lr, critic_lr : float, default 1e-4
-        Adam's learning rates (P49-50).
+        Adam's learning rates (P49-50). The shipped actors
+        (:func:`packaged_actors`) were trained with 1e-3 for both, ``tau =
+        0.005`` and ``n_step = 1``: measured departures, see
+        ``docs/experiments.md``.
     discount : float, default 0.99
         ``gamma`` (P44).
     n_step : int, default 5
@@ -901,6 +905,20 @@ def actor_controller(actor: SDPGActor) -> Any:
     actor.eval()
     policy = NeuralPolicy(actor, actor.nx, actor.nu, 1, dtype="float32")
     return PolicyController(policy, policy.initial_parameters())
+
+
+def packaged_actors() -> Path:
+    """The folder of the trained actors shipped with rs3kit.
+
+    Returns
+    -------
+    pathlib.Path
+        ``SYSTEM-sS/`` for each Table 1 setting trained, each with the
+        ``actor.pt`` (its training command, seed and wall time in its
+        metadata), ``settings.json`` and ``training.json`` that ``rs3kit
+        train sdpg`` wrote; ``rs3kit reproduce table1 --sdpg`` evaluates them.
+    """
+    return Path(__file__).parent / "data" / "sdpg"
 
 
 def save_actor(actor: SDPGActor, path: str | Path, **metadata: Any) -> Path:

@@ -9,6 +9,7 @@ import math
 import shutil
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from rs3kit.cli._common import (
     OUTPUT_ROOT,
@@ -24,6 +25,9 @@ from rs3kit.cli._common import (
 )
 from rs3kit.experiments.belief import BELIEF_SETUPS
 from rs3kit.experiments.risk_tasks import RISK_TASKS
+
+if TYPE_CHECKING:
+    from rs3kit.experiments.table1 import Table1Row
 
 BELIEF_NAMES = tuple(BELIEF_SETUPS)
 RISK_TASK_NAMES = tuple(RISK_TASKS)
@@ -46,8 +50,9 @@ def add_parsers(commands: argparse._SubParsersAction) -> None:
         description=(
             "table1: RS3 (CVaR 0.9) and the risk-neutral MPPI baseline (same budget, "
             "same seeds) on every setting of the paper's Table 1, next to the paper's "
-            "RS3 and SDPG rows. risk: RS3 against MPPI at the highest noise of each system "
-            "(pendulum s = 3, cart-pole s = 2), 200 episodes, with paired-bootstrap intervals "
+            "RS3 and SDPG rows (--sdpg adds rs3kit's trained SDPG actors). risk: RS3 against "
+            "MPPI at the highest noise of each system (pendulum s = 3, cart-pole s = 2), 200 "
+            "episodes, with paired-bootstrap intervals "
             "of the CVaR difference. risk TASK: the tasks where risk matters ("
             + ", ".join(RISK_TASK_NAMES)
             + " or all): RS3, RS3 with the risk constraint, RS3 with spline plans, MPPI, CEM "
@@ -91,6 +96,17 @@ def add_parsers(commands: argparse._SubParsersAction) -> None:
         action="store_true",
         help="start afresh: remove the stored episodes (table1, risk) or the earlier "
         "output (belief) first",
+    )
+    reproduce.add_argument(
+        "--sdpg",
+        nargs="?",
+        const="",
+        default=None,
+        type=str,
+        metavar="DIR",
+        help="table1: add the row of trained SDPG actors, evaluated on the same seeds: "
+        "DIR/SYSTEM-sS/actor.pt from `rs3kit train sdpg` (without DIR: the actors shipped "
+        "with rs3kit); needs torch",
     )
     setting_arguments(reproduce)
     where = reproduce.add_mutually_exclusive_group()
@@ -137,6 +153,10 @@ def check(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
         )
     if args.experiment == "belief" and (args.settings is not None or args.noise_model is not None):
         parser.error("--settings and --noise-model are options of reproduce table1 and risk")
+    if args.experiment != "table1" and args.sdpg is not None:
+        parser.error("--sdpg is an option of reproduce table1")
+    if args.sdpg and not Path(args.sdpg).is_dir():
+        parser.error(f"--sdpg: no folder {args.sdpg}")
     if args.experiment == "table1" and args.name is not None:
         parser.error(f"reproduce table1 takes no NAME (got {args.name!r})")
     if args.experiment == "risk" and args.name is not None:
@@ -420,6 +440,8 @@ def _sweep(args: argparse.Namespace) -> int:
         for method, by_noise in table.items():
             for noise, (mean, var, cvar) in by_noise.items():
                 rows.append(Table1Row(system, noise, f"{method} (paper)", mean, var, cvar, 0))
+    if args.sdpg is not None:
+        rows += _sdpg_rows(args, episodes, first, noise_model)
     print(
         f"Table 1: episode costs over {episodes} seeded episodes per setting (noise std s), "
         f"settings {args.settings}, {noise_model} noise"
@@ -429,6 +451,27 @@ def _sweep(args: argparse.Namespace) -> int:
     (folder / "table1.json").write_text(json.dumps([asdict(row) for row in rows], indent=2))
     print(wrote + ", table1.json")
     return 0 if summary.failed == 0 else 1
+
+
+def _sdpg_rows(
+    args: argparse.Namespace, episodes: int, first: int, noise_model: str
+) -> list[Table1Row]:
+    """``--sdpg``: the trained actors' rows (a usage error if there are none, or no torch)."""
+    from rs3kit.experiments import sdpg_rows
+
+    try:
+        rows = sdpg_rows(
+            args.sdpg or None,
+            episodes=episodes,
+            seed=first,
+            settings=args.settings,
+            noise_model=noise_model,
+            progress=True,
+        )
+    except (ImportError, ValueError) as error:
+        raise UsageError(f"--sdpg: {error}") from None
+    print(f"SDPG: {len(rows)} trained actors evaluated on the same {episodes} seeds")
+    return rows
 
 
 def _claim_store(folder: Path, config: dict[str, object], overwrite: bool) -> None:

@@ -48,7 +48,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         ),
     )
     train.add_argument("method", choices=("sdpg",), help="the baseline to train")
-    train.add_argument("system", choices=("pendulum", "cartpole"))
+    train.add_argument("system", choices=("pendulum", "cartpole"), help="the Table 1 task")
     train.add_argument("--noise", type=non_negative, required=True, help="control-noise std s")
     train.add_argument(
         "--noise-model",
@@ -72,6 +72,17 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         help="hidden layer sizes (default 400 300, the original's)",
     )
     train.add_argument(
+        "--set",
+        type=_setting,
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help=(
+            "another value of an SDPGConfig field, as JSON (repeatable; e.g. --set "
+            "actor_lr=0.001 --set batch_norm=false)"
+        ),
+    )
+    train.add_argument(
         "--checkpoint-every",
         type=positive_int,
         default=10,
@@ -84,6 +95,33 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     train.add_argument(
         "--overwrite", action="store_true", help="start afresh in a folder that holds a run"
     )
+
+
+def _setting(text: str) -> tuple[str, Any]:
+    """``KEY=VALUE`` with a JSON value, as ``(key, value)``."""
+    key, sep, value = text.partition("=")
+    if not sep or not key:
+        message = f"must be KEY=VALUE, got {text!r}"
+        raise argparse.ArgumentTypeError(message)
+    try:
+        return key.strip(), json.loads(value)
+    except json.JSONDecodeError:
+        message = f"the value of {key} must be JSON (a number, true, false, a list), got {value!r}"
+        raise argparse.ArgumentTypeError(message) from None
+
+
+def _config(args: argparse.Namespace) -> Any:
+    """The SDPG settings of the command line (the original's, then --hidden, then --set)."""
+    from rs3kit.baselines.sdpg import SDPGConfig
+
+    values = SDPGConfig().to_dict()
+    if args.hidden is not None:
+        values["hidden"] = list(args.hidden)
+    values.update(dict(args.set))
+    try:
+        return SDPGConfig.from_dict(values)
+    except (TypeError, ValueError) as error:
+        raise UsageError(f"--set: {error}") from None
 
 
 def _settings(args: argparse.Namespace, config: Any) -> dict[str, Any]:
@@ -148,14 +186,13 @@ def train(args: argparse.Namespace) -> int:
     from rs3kit._progress import Progress
     from rs3kit.baselines.sdpg import (
         SDPG,
-        SDPGConfig,
         load_checkpoint,
         save_actor,
         save_checkpoint,
     )
     from rs3kit.envs import cartpole_env, pendulum_env
 
-    config = SDPGConfig() if args.hidden is None else SDPGConfig(hidden=tuple(args.hidden))
+    config = _config(args)
     settings = _settings(args, config)
     out, resuming = _folder(args, settings)
     make_env = pendulum_env if args.system == "pendulum" else cartpole_env
@@ -204,6 +241,7 @@ def train(args: argparse.Namespace) -> int:
         f"rs3kit train sdpg {args.system} --noise {args.noise:g} --noise-model "
         f"{args.noise_model} --steps {args.steps} --seed {args.seed}"
         + ("" if args.hidden is None else f" --hidden {args.hidden[0]} {args.hidden[1]}")
+        + "".join(f" --set {key}={json.dumps(value)}" for key, value in args.set)
     )
     save_actor(
         agent.actor,

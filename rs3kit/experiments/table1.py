@@ -9,7 +9,7 @@ from rs3kit.experiments.comparison import PAPER_TABLE1, run_setup
 from rs3kit.experiments.settings import DEFAULT_SETTINGS, load_settings
 from rs3kit.risk import CVaR, Expectation
 
-__all__ = ["SETTINGS", "Table1Row", "format_table1", "reproduce_table1"]
+__all__ = ["SETTINGS", "Table1Row", "format_table1", "reproduce_table1", "sdpg_rows"]
 
 #: ``(system, noise)`` of every column of the paper's Table 1.
 SETTINGS: tuple[tuple[str, float], ...] = (
@@ -40,7 +40,8 @@ class Table1Row:
         ``"RS3"`` (CVaR(0.9), open loop as the paper, this library),
         ``"RS3 feedback"`` (the same with linear feedback),
         ``"MPPI"`` (the risk-neutral baseline: expectation, exponential
-        shape, the same budget), or the paper's ``"RS3 (paper)"`` and
+        shape, the same budget), ``"SDPG"`` (trained actors,
+        :func:`sdpg_rows`), or the paper's ``"RS3 (paper)"`` and
         ``"SDPG (paper)"``.
     mean, var, cvar : float
         The statistics of the episode costs.
@@ -64,6 +65,7 @@ def reproduce_table1(
     settings: str | Path = DEFAULT_SETTINGS,
     noise_model: str | None = None,
     progress: bool = False,
+    sdpg: bool | str | Path = False,
 ) -> list[Table1Row]:
     """Run every setting with RS3 (CVaR) and the MPPI baseline, same seeds, same budget.
 
@@ -79,13 +81,17 @@ def reproduce_table1(
         The plant's noise model (the settings file's by default).
     progress : bool, default False
         Show progress bars.
+    sdpg : bool or str or pathlib.Path, default False
+        Also evaluate trained SDPG actors on the same seeds (:func:`sdpg_rows`):
+        ``True`` for the ones shipped with rs3kit, or a folder of
+        ``rs3kit train sdpg`` runs. Needs torch.
 
     Returns
     -------
     list of Table1Row
         For every setting: this library's RS3 (open loop, as the paper), RS3
         with linear feedback and MPPI (the open-loop setting with the
-        expectation), then the paper's rows.
+        expectation), then the paper's rows; then SDPG's rows if asked.
     """
     chosen = load_settings(settings)
     rows = []
@@ -108,6 +114,98 @@ def reproduce_table1(
         for method in ("RS3", "SDPG"):
             mean, var, cvar = PAPER_TABLE1[system][method][noise]
             rows.append(Table1Row(system, noise, f"{method} (paper)", mean, var, cvar, 0))
+    if sdpg is not False:
+        actors = None if sdpg is True else sdpg
+        rows += sdpg_rows(
+            actors,
+            episodes=episodes,
+            seed=seed,
+            settings=settings,
+            noise_model=noise_model,
+            progress=progress,
+        )
+    return rows
+
+
+def sdpg_rows(
+    actors: str | Path | None = None,
+    *,
+    episodes: int = 50,
+    seed: int = 1000,
+    settings: str | Path = DEFAULT_SETTINGS,
+    noise_model: str | None = None,
+    progress: bool = False,
+) -> list[Table1Row]:
+    """Evaluate trained SDPG actors on Table 1's plant, cost and episode seeds.
+
+    Each actor runs as a fixed policy (no planning) on the same seeded
+    episodes as RS3 (:func:`rs3kit.experiments.comparison.run_setup`): the
+    same initial state, control noise and cost as the setting of
+    ``settings``.
+
+    Parameters
+    ----------
+    actors : str or pathlib.Path, optional
+        A folder holding ``SYSTEM-sS/actor.pt`` for some Table 1 settings
+        (what ``rs3kit train sdpg SYSTEM --noise S --out DIR/SYSTEM-sS``
+        writes); by default the actors shipped with rs3kit
+        (:func:`rs3kit.baselines.sdpg.packaged_actors`). Settings without an
+        actor get no row.
+    episodes : int, default 50
+        Episodes per setting.
+    seed : int, default 1000
+        The first episode seed (RS3's).
+    settings : str or pathlib.Path, default DEFAULT_SETTINGS
+        Whose plant, cost and noise model the episodes use.
+    noise_model : {"clipped", "unclipped"}, optional
+        The plant's noise model (the settings file's by default).
+    progress : bool, default False
+        Show progress bars.
+
+    Returns
+    -------
+    list of Table1Row
+        One ``"SDPG"`` row per setting that has an actor.
+
+    Raises
+    ------
+    ValueError
+        If the folder holds no actor for any Table 1 setting, or an actor
+        was trained for another setting than its folder's name.
+    ImportError
+        If torch is not installed.
+    """
+    from rs3kit.baselines.sdpg import actor_controller, load_actor, packaged_actors
+
+    folder = packaged_actors() if actors is None else Path(actors)
+    found = [
+        (system, noise, folder / f"{system}-s{noise:g}" / "actor.pt")
+        for system, noise in SETTINGS
+        if (folder / f"{system}-s{noise:g}" / "actor.pt").is_file()
+    ]
+    if not found:
+        message = (
+            f"actors: {folder} holds no SDPG actor for a Table 1 setting (expected "
+            "SYSTEM-sS/actor.pt, e.g. pendulum-s1/actor.pt, as `rs3kit train sdpg` writes)"
+        )
+        raise ValueError(message)
+    chosen = load_settings(settings)
+    rows = []
+    for system, noise, path in found:
+        actor, metadata = load_actor(path)
+        trained = (metadata.get("system", system), float(metadata.get("noise", noise)))
+        if trained != (system, noise):
+            message = (
+                f"actors: {path} was trained on {trained[0]} with s = {trained[1]:g}, "
+                f"not on its folder's {system} with s = {noise:g}"
+            )
+            raise ValueError(message)
+        setup = chosen.setup(system, noise, noise_model=noise_model)
+        result, _ = run_setup(
+            setup, episodes, seed=seed, progress=progress, controller=actor_controller(actor)
+        )
+        statistics = (result.mean, result.var, result.cvar)
+        rows.append(Table1Row(system, noise, "SDPG", *statistics, episodes))
     return rows
 
 

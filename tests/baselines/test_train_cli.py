@@ -57,9 +57,27 @@ def test_foreign_files_are_never_replaced(tmp_path, capsys) -> None:
     assert (tmp_path / "actor.pt").read_text() == "mine"
 
 
+def test_set_changes_a_setting_and_the_command_repeats_it(tmp_path, capsys) -> None:
+    out = tmp_path / "run"
+    argv = ["train", "sdpg", "pendulum", "--noise", "1", "--steps", "100", "--out", str(out)]
+    extra = ["--set", "critic_lr=0.001", "--set", "batch_norm=false", *TINY]
+    assert main([*argv, *extra]) == 0
+    config = json.loads((out / "settings.json").read_text())["config"]
+    assert (config["critic_lr"], config["batch_norm"], config["actor_lr"]) == (1e-3, False, 1e-4)
+    _, metadata = load_actor(out / "actor.pt")
+    assert metadata["command"].endswith("--hidden 8 8 --set critic_lr=0.001 --set batch_norm=false")
+    # The recorded command, run again, is the same run: it resumes, nothing differs.
+    repeated = [*metadata["command"].split()[1:], "--out", str(out), "--checkpoint-every", "1"]
+    capsys.readouterr()
+    assert main(repeated) == 0
+    assert "resuming at step 100" in capsys.readouterr().out
+
+
 @pytest.mark.parametrize(
     ("argv", "match"),
     [
+        (["train", "sdpg", "pendulum", "--noise", "1", "--set", "tau"], "must be KEY=VALUE"),
+        (["train", "sdpg", "pendulum", "--noise", "1", "--set", "tau=x"], "must be JSON"),
         (["train", "sdpg", "pendulum"], "--noise"),
         (["train", "sdpg", "acrobot", "--noise", "1"], "invalid choice"),
         (["train", "sdpg", "pendulum", "--noise", "-1"], "noise"),
@@ -71,3 +89,17 @@ def test_bad_arguments_are_one_line(argv, match, capsys) -> None:
         main(argv)
     assert exit_.value.code == 2
     assert match in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("setting", "match"),
+    [("foo=1", "unknown SDPG settings ['foo']"), ("tau=2", "tau must be finite and in")],
+)
+def test_bad_settings_are_one_line_and_write_nothing(setting, match, tmp_path, capsys) -> None:
+    out = tmp_path / "run"
+    argv = ["train", "sdpg", "pendulum", "--noise", "1", "--out", str(out), "--set", setting]
+    assert main(argv) == 2
+    error = capsys.readouterr().err.strip()
+    assert error.count("\n") == 0
+    assert f"--set: {match}" in error
+    assert not out.exists()
