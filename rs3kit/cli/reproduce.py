@@ -155,8 +155,8 @@ def check(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
         parser.error("--settings and --noise-model are options of reproduce table1 and risk")
     if args.experiment != "table1" and args.sdpg is not None:
         parser.error("--sdpg is an option of reproduce table1")
-    if args.sdpg and not Path(args.sdpg).is_dir():
-        parser.error(f"--sdpg: no folder {args.sdpg}")
+    if args.sdpg is not None:
+        _check_sdpg(parser, args.sdpg)
     if args.experiment == "table1" and args.name is not None:
         parser.error(f"reproduce table1 takes no NAME (got {args.name!r})")
     if args.experiment == "risk" and args.name is not None:
@@ -170,6 +170,25 @@ def check(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
                 "--settings, --noise-model and --scheduler are options of reproduce table1 "
                 "and of risk without TASK"
             )
+
+
+def _check_sdpg(parser: argparse.ArgumentParser, folder: str) -> None:
+    """Refuse ``--sdpg`` before the sweep runs if it cannot give a row."""
+    import importlib.util
+
+    from rs3kit.experiments.table1 import SETTINGS
+
+    if importlib.util.find_spec("torch") is None:
+        parser.error("--sdpg needs torch: pip install torch==2.13.0 (the CPU build)")
+    if not folder:
+        return
+    if not Path(folder).is_dir():
+        parser.error(f"--sdpg: no folder {folder}")
+    if not any((Path(folder) / f"{s}-s{n:g}" / "actor.pt").is_file() for s, n in SETTINGS):
+        parser.error(
+            f"--sdpg: {folder} holds no SDPG actor for a Table 1 setting (expected "
+            "SYSTEM-sS/actor.pt, e.g. pendulum-s1/actor.pt, as `rs3kit train sdpg` writes)"
+        )
 
 
 def reproduce(args: argparse.Namespace) -> int:

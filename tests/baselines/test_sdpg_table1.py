@@ -103,11 +103,15 @@ def test_reproduce_table1_adds_the_sdpg_row(tmp_path, capsys, monkeypatch) -> No
     [
         (["reproduce", "risk", "--sdpg"], "--sdpg is an option of reproduce table1"),
         (["reproduce", "table1", "--sdpg", "/no/such/folder"], "--sdpg: no folder"),
+        (["reproduce", "table1", "--sdpg", "EMPTY"], "holds no SDPG actor for a Table 1"),
     ],
 )
-def test_bad_sdpg_arguments_are_one_line(argv, match, capsys) -> None:
+def test_bad_sdpg_arguments_are_one_line(argv, match, tmp_path, capsys, monkeypatch) -> None:
     from rs3kit.cli import main
 
+    # Refused before the sweep starts: no episode runs for a row that cannot be made.
+    monkeypatch.setattr("rs3kit.cli.reproduce._sweep", lambda args: pytest.fail("ran"))
+    argv = [str(tmp_path) if a == "EMPTY" else a for a in argv]
     with pytest.raises(SystemExit) as exit_:
         main(argv)
     assert exit_.value.code == 2
