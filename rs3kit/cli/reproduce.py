@@ -176,7 +176,7 @@ def _check_sdpg(parser: argparse.ArgumentParser, folder: str) -> None:
     """Refuse ``--sdpg`` before the sweep runs if it cannot give a row."""
     import importlib.util
 
-    from rs3kit.experiments.table1 import SETTINGS
+    from rs3kit.experiments.table1 import actor_files
 
     if importlib.util.find_spec("torch") is None:
         parser.error("--sdpg needs torch: pip install torch==2.13.0 (the CPU build)")
@@ -184,11 +184,10 @@ def _check_sdpg(parser: argparse.ArgumentParser, folder: str) -> None:
         return
     if not Path(folder).is_dir():
         parser.error(f"--sdpg: no folder {folder}")
-    if not any((Path(folder) / f"{s}-s{n:g}" / "actor.pt").is_file() for s, n in SETTINGS):
-        parser.error(
-            f"--sdpg: {folder} holds no SDPG actor for a Table 1 setting (expected "
-            "SYSTEM-sS/actor.pt, e.g. pendulum-s1/actor.pt, as `rs3kit train sdpg` writes)"
-        )
+    try:
+        actor_files(folder)
+    except ValueError as error:
+        parser.error(f"--sdpg: {error}")
 
 
 def reproduce(args: argparse.Namespace) -> int:

@@ -127,6 +127,35 @@ def reproduce_table1(
     return rows
 
 
+def actor_files(folder: str | Path) -> list[tuple[str, float, Path]]:
+    """The SDPG actors a folder holds for Table 1's settings (no torch needed).
+
+    Parameters
+    ----------
+    folder : str or pathlib.Path
+        A folder of ``SYSTEM-sS/actor.pt`` files.
+
+    Returns
+    -------
+    list of (str, float, pathlib.Path)
+        ``(system, noise, path)`` for each setting with an actor, in Table 1's order.
+
+    Raises
+    ------
+    ValueError
+        If it holds none.
+    """
+    paths = [(s, n, Path(folder) / f"{s}-s{n:g}" / "actor.pt") for s, n in SETTINGS]
+    found = [entry for entry in paths if entry[2].is_file()]
+    if not found:
+        message = (
+            f"{folder} holds no SDPG actor for a Table 1 setting (expected "
+            "SYSTEM-sS/actor.pt, e.g. pendulum-s1/actor.pt, as `rs3kit train sdpg` writes)"
+        )
+        raise ValueError(message)
+    return found
+
+
 def sdpg_rows(
     actors: str | Path | None = None,
     *,
@@ -177,18 +206,10 @@ def sdpg_rows(
     """
     from rs3kit.baselines.sdpg import actor_controller, load_actor, packaged_actors
 
-    folder = packaged_actors() if actors is None else Path(actors)
-    found = [
-        (system, noise, folder / f"{system}-s{noise:g}" / "actor.pt")
-        for system, noise in SETTINGS
-        if (folder / f"{system}-s{noise:g}" / "actor.pt").is_file()
-    ]
-    if not found:
-        message = (
-            f"actors: {folder} holds no SDPG actor for a Table 1 setting (expected "
-            "SYSTEM-sS/actor.pt, e.g. pendulum-s1/actor.pt, as `rs3kit train sdpg` writes)"
-        )
-        raise ValueError(message)
+    try:
+        found = actor_files(packaged_actors() if actors is None else actors)
+    except ValueError as error:
+        raise ValueError(f"actors: {error}") from None
     chosen = load_settings(settings)
     rows = []
     for system, noise, path in found:

@@ -51,7 +51,7 @@ def test_an_actor_of_another_setting_is_refused(tmp_path) -> None:
 
 def test_a_folder_without_actors_is_an_error(tmp_path) -> None:
     (tmp_path / "pendulum-s1").mkdir()
-    with pytest.raises(ValueError, match="holds no SDPG actor for a Table 1 setting"):
+    with pytest.raises(ValueError, match=r"actors: .* holds no SDPG actor for a Table 1 setting"):
         sdpg_rows(tmp_path, episodes=1)
 
 
