@@ -241,7 +241,7 @@ def train(args: argparse.Namespace) -> int:
         f"rs3kit train sdpg {args.system} --noise {args.noise:g} --noise-model "
         f"{args.noise_model} --steps {args.steps} --seed {args.seed}"
         + ("" if args.hidden is None else f" --hidden {args.hidden[0]} {args.hidden[1]}")
-        + "".join(f" --set {key}={json.dumps(value)}" for key, value in args.set)
+        + "".join(f" --set {k}={json.dumps(v, separators=(',', ':'))}" for k, v in args.set)
     )
     save_actor(
         agent.actor,

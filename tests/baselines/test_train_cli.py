@@ -103,3 +103,12 @@ def test_bad_settings_are_one_line_and_write_nothing(setting, match, tmp_path, c
     assert error.count("\n") == 0
     assert f"--set: {match}" in error
     assert not out.exists()
+
+
+def test_a_recorded_list_setting_is_one_shell_word(tmp_path) -> None:
+    out = tmp_path / "run"
+    argv = ["train", "sdpg", "pendulum", "--noise", "1", "--steps", "100", "--out", str(out)]
+    assert main([*argv, "--set", "hidden=[8, 8]", "--checkpoint-every", "1"]) == 0
+    _, metadata = load_actor(out / "actor.pt")
+    assert metadata["command"].endswith(" --set hidden=[8,8]")
+    assert json.loads((out / "settings.json").read_text())["config"]["hidden"] == [8, 8]
