@@ -38,6 +38,7 @@ __all__ = [
     "SDPGCritic",
     "actor_controller",
     "cvar_of_returns",
+    "episode_costs",
     "load_actor",
     "load_checkpoint",
     "packaged_actors",
@@ -128,6 +129,15 @@ class SDPGConfig:
         Gradient steps per environment step. A departure: the original runs
         the actor and the learner in two threads, so the ratio is whatever
         their speeds give; here it is fixed, for reproducibility.
+    bootstrap_truncated : bool, default False
+        Whether a transition that ends at a time limit (gymnasium's
+        ``truncated``) bootstraps from its last state, as one that runs on
+        does; only ``terminated`` then stops the return. False is the
+        original's target (the old gym's time limit reports ``done``, and
+        nothing is bootstrapped at ``done``). True is the time-limit-correct
+        target (Pardo et al., 2018): the observation holds no time, so with
+        False a state gets the target of the episode's end near the limit
+        and a bootstrapped one elsewhere.
     """
 
     hidden: tuple[int, int] = (400, 300)
@@ -149,6 +159,7 @@ class SDPGConfig:
     huber_kappa: float = 1.0
     warmup: int = 256
     updates_per_step: int = 1
+    bootstrap_truncated: bool = False
 
     def __post_init__(self) -> None:
         """Validate the settings."""
@@ -173,9 +184,10 @@ class SDPGConfig:
                 "floor(n_samples * (1 - level)) must be at least 1"
             )
             raise ValueError(message)
-        if not isinstance(self.batch_norm, bool):
-            message = f"batch_norm must be True or False, got {self.batch_norm!r}"
-            raise TypeError(message)
+        for name in ("batch_norm", "bootstrap_truncated"):
+            if not isinstance(getattr(self, name), bool):
+                message = f"{name} must be True or False, got {getattr(self, name)!r}"
+                raise TypeError(message)
 
     @property
     def tail(self) -> int:
@@ -473,9 +485,11 @@ def cvar_of_returns(samples: Tensor, tail: int) -> Tensor:
 class _Replay:
     """A ring buffer of n-step transitions ``(s, a, R, s', bootstrap)``.
 
-    ``bootstrap`` is ``gamma^n`` for a transition whose n-th successor state
-    was reached, 0 where the episode ended first (the original bootstraps
-    nothing at an episode's end, time limit included).
+    ``bootstrap`` is ``gamma^k`` for a transition whose ``k``-th successor
+    state ``s'`` was reached (``k = n`` but at an episode's end), 0 where the
+    episode ended first: at a time limit too, unless
+    ``SDPGConfig.bootstrap_truncated`` (the original bootstraps nothing at an
+    episode's end).
     """
 
     def __init__(self, capacity: int, nx: int, nu: int) -> None:
@@ -715,13 +729,14 @@ class SDPG:
                 window.append(
                     (np.asarray(state), np.asarray(action), c.reward_scale * float(reward))
                 )
-                if len(window) == c.n_step:
-                    self._store(window, after, c.discount**c.n_step)
-                    window.pop(0)
-                if done:
-                    while window:  # the tail of the episode: nothing to bootstrap from
-                        self._store(window, after, 0.0)
+                if done:  # every window that holds the episode's last step
+                    keep = truncated and not terminated and c.bootstrap_truncated
+                    while window:
+                        self._store(window, after, bootstrap=keep)
                         window.pop(0)
+                elif len(window) == c.n_step:
+                    self._store(window, after, bootstrap=True)
+                    window.pop(0)
                 state = after
                 taken += 1
                 self.steps += 1
@@ -736,9 +751,13 @@ class SDPG:
         return returns
 
     def _store(
-        self, window: list[tuple[FloatArray, FloatArray, float]], after: FloatArray, weight: float
+        self,
+        window: list[tuple[FloatArray, FloatArray, float]],
+        after: FloatArray,
+        *,
+        bootstrap: bool,
     ) -> None:
-        """Store the n-step transition that starts the window."""
+        """Store the n-step transition that starts the window (``after`` follows its end)."""
         gamma = self.config.discount
         ret = sum(gamma**k * r for k, (_, _, r) in enumerate(window))
         first_state, first_action, _ = window[0]
@@ -747,7 +766,7 @@ class SDPG:
             first_action,
             ret,
             np.asarray(after),
-            weight if weight == 0 else gamma ** len(window),
+            gamma ** len(window) if bootstrap else 0.0,
         )
 
 
@@ -905,6 +924,58 @@ def actor_controller(actor: SDPGActor) -> Any:
     actor.eval()
     policy = NeuralPolicy(actor, actor.nx, actor.nu, 1, dtype="float32")
     return PolicyController(policy, policy.initial_parameters())
+
+
+def episode_costs(actor: SDPGActor, env: Any, episodes: int, *, seed: int) -> FloatArray:
+    """The costs (negated returns) of an actor's episodes in an environment.
+
+    The actor acts alone (no exploration noise; it is switched to ``eval()``,
+    so batch norm uses its statistics, and left there); the environment's
+    own noise is what varies between episodes.
+
+    Parameters
+    ----------
+    actor : SDPGActor
+        The actor.
+    env : gymnasium.Env
+        The task (``rs3kit/Pendulum-v0``, ``rs3kit/CartPole-v0``, ...), run
+        until it terminates or truncates.
+    episodes : int
+        The number of episodes.
+    seed : int
+        Episode ``k`` starts with ``env.reset(seed=seed + k)``; at least 0.
+
+    Returns
+    -------
+    ndarray of shape (episodes,)
+        The cost of each episode, ``-sum(rewards)``.
+
+    Raises
+    ------
+    TypeError
+        If ``actor`` is not an :class:`SDPGActor`.
+    ValueError
+        If ``episodes`` is not a positive integer or ``seed`` is negative.
+    """
+    if not isinstance(actor, SDPGActor):
+        message = f"actor must be an SDPGActor, got {type(actor).__name__}"
+        raise TypeError(message)
+    episodes = check_positive_int(episodes, "episodes")
+    seed = check_positive_int(seed, "seed", minimum=0)
+    actor.eval()
+    costs = np.empty(episodes)
+    for k in range(episodes):
+        state, _ = env.reset(seed=seed + k)
+        total, done = 0.0, False
+        while not done:
+            with torch.no_grad():
+                x = torch.as_tensor(np.asarray(state), dtype=torch.float32)[None]
+                control = actor(x)[0].double().numpy()
+            state, reward, terminated, truncated, _ = env.step(control)
+            total += float(reward)
+            done = bool(terminated or truncated)
+        costs[k] = -total
+    return costs
 
 
 def packaged_actors() -> Path:

@@ -81,13 +81,18 @@ def level(text: str) -> float:
     return value
 
 
-def seed(text: str) -> int:
-    """A seed: an integer ``>= 0``."""
+def non_negative_int(text: str) -> int:
+    """An integer ``>= 0``."""
     value = int(_parse(int, text))
     if value < 0:
         message = f"must be a non-negative integer, got {text}"
         raise argparse.ArgumentTypeError(message)
     return value
+
+
+def seed(text: str) -> int:
+    """A seed: an integer ``>= 0``."""
+    return non_negative_int(text)
 
 
 def address(text: str) -> str:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shutil
 import time
 from pathlib import Path
 from typing import Any
@@ -14,6 +15,7 @@ from rs3kit.cli._common import (
     OUTPUT_ROOT,
     UsageError,
     non_negative,
+    non_negative_int,
     plural,
     positive_int,
     prepare,
@@ -23,6 +25,12 @@ from rs3kit.cli._common import (
 #: What ``rs3kit train sdpg`` writes in its folder.
 TRAIN_FILES = ("settings.json", "checkpoint.pt", "actor.pt", "training.json")
 _WHAT = "rs3kit train sdpg"
+#: The actors kept at each checkpoint for ``--select`` (a folder of OUT).
+SNAPSHOTS = "snapshots"
+#: The first held-out seed of ``--select``: apart from Table 1's evaluation
+#: seeds (1000 and up), the docs' second evaluation set (3000-3039) and the
+#: tuning seeds (5000 and up).
+SELECT_SEED = 7000
 # The original's NUM_STEPS_TRAIN (params.py of qsh-zh/CVaR-SDPG).
 _DEFAULT_STEPS = 100_000
 
@@ -43,8 +51,10 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
             "hyperparameters unless given) on rs3kit/Pendulum-v0 or rs3kit/CartPole-v0 with "
             "control noise of std --noise. OUT gets settings.json, a checkpoint after every "
             "--checkpoint-every episodes, and at the end actor.pt and training.json (the "
-            "episode returns, the wall time). Run the same command again to go on from the "
-            "last checkpoint up to --steps. Needs torch and gymnasium."
+            "episode returns, the wall time). With --select N, the actor of every checkpoint "
+            "is kept and actor.pt is the one with the lowest CVaR(0.9) of the cost over N "
+            f"held-out episodes (seeds {SELECT_SEED} and up). Run the same command again to go "
+            "on from the last checkpoint up to --steps. Needs torch and gymnasium."
         ),
     )
     train.add_argument("method", choices=("sdpg",), help="the baseline to train")
@@ -90,6 +100,17 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         help="episodes between checkpoints (default 10)",
     )
     train.add_argument(
+        "--select",
+        type=non_negative_int,
+        default=0,
+        metavar="EPISODES",
+        help=(
+            "keep the actor of every checkpoint and write as actor.pt the one with the lowest "
+            f"CVaR(0.9) over EPISODES held-out episodes (seeds {SELECT_SEED} and up; default 0: "
+            "the last actor)"
+        ),
+    )
+    train.add_argument(
         "--out", type=Path, default=None, help=f"folder (default {OUTPUT_ROOT}/sdpg/SYSTEM-sS)"
     )
     train.add_argument(
@@ -132,6 +153,9 @@ def _settings(args: argparse.Namespace, config: Any) -> dict[str, Any]:
         "noise": args.noise,
         "noise_model": args.noise_model,
         "seed": args.seed,
+        "select": args.select,
+        # With --select the checkpoints are the candidates; otherwise they change nothing.
+        "checkpoint_every": args.checkpoint_every if args.select else None,
         "config": config.to_dict(),
     }
 
@@ -143,6 +167,7 @@ def _folder(args: argparse.Namespace, settings: dict[str, Any]) -> tuple[Path, b
     marker = out / MARKER
     ours = marker.is_file() and marker.read_text().strip() == _WHAT
     present = [name for name in TRAIN_FILES if (out / name).is_file()]
+    present += [f"{SNAPSHOTS}/"] if (out / SNAPSHOTS).is_dir() else []
     if present and not ours:
         message = (
             f"{out} holds files that {_WHAT} would replace ({', '.join(present)}) but did not "
@@ -151,9 +176,14 @@ def _folder(args: argparse.Namespace, settings: dict[str, Any]) -> tuple[Path, b
         raise UsageError(message)
     resumable = ours and stored.is_file() and (out / "checkpoint.pt").is_file()
     if resumable and not args.overwrite:
-        earlier = json.loads(stored.read_text())
+        # Folders written before --select existed hold neither key.
+        earlier = {"select": 0, "checkpoint_every": None} | json.loads(stored.read_text())
         if earlier != settings:
-            changed = sorted(k for k in settings if earlier.get(k) != settings[k])
+            changed = sorted(k for k in settings if k != "config" and earlier.get(k) != settings[k])
+            before = earlier.get("config", {})
+            changed += sorted(
+                f"config.{k}" for k in settings["config"] if before.get(k) != settings["config"][k]
+            )
             message = (
                 f"{out} holds a run with other settings (differing: {', '.join(changed)}); "
                 "pass --overwrite to start afresh or choose another --out"
@@ -161,8 +191,9 @@ def _folder(args: argparse.Namespace, settings: dict[str, Any]) -> tuple[Path, b
             raise UsageError(message)
         return out, True
     prepare(out)
-    for name in present:
-        (out / name).unlink()
+    for name in TRAIN_FILES:
+        (out / name).unlink(missing_ok=True)
+    shutil.rmtree(out / SNAPSHOTS, ignore_errors=True)
     marker.write_text(_WHAT + "\n")
     stored.write_text(json.dumps(settings, indent=1) + "\n")
     return out, False
@@ -228,6 +259,8 @@ def train(args: argparse.Namespace) -> int:
             progress.update(trained.steps - counted[0], **{"return": f"{episode_return:.0f}"})
             counted[0] = trained.steps
             if trained.episodes % args.checkpoint_every == 0:
+                if args.select:  # first: a run resumed from the checkpoint keeps it
+                    save_actor(trained.actor, _snapshot(out, trained.steps), steps=trained.steps)
                 save_checkpoint(trained, out / "checkpoint.pt", rng, **history)
 
         return on_episode
@@ -242,9 +275,16 @@ def train(args: argparse.Namespace) -> int:
         f"{args.noise_model} --steps {args.steps} --seed {args.seed}"
         + ("" if args.hidden is None else f" --hidden {args.hidden[0]} {args.hidden[1]}")
         + "".join(f" --set {k}={json.dumps(v, separators=(',', ':'))}" for k, v in args.set)
+        + (f" --select {args.select}" if args.select else "")
+        # The checkpoints are the candidates of --select; otherwise they change nothing.
+        + (f" --checkpoint-every {args.checkpoint_every}" if args.select else "")
     )
+    actor, selection = agent.actor, None
+    if args.select:
+        env = make_env(control_noise=args.noise, noise_model=args.noise_model)
+        actor, selection = _select(out, args.select, env, last=(agent.actor, agent.steps))
     save_actor(
-        agent.actor,
+        actor,
         out / "actor.pt",
         command=command,
         seed=args.seed,
@@ -254,6 +294,7 @@ def train(args: argparse.Namespace) -> int:
         system=args.system,
         noise=args.noise,
         noise_model=args.noise_model,
+        **({} if selection is None else {"selected_step": selection["step"]}),
     )
     returns = history["returns"]
     summary = {
@@ -263,11 +304,68 @@ def train(args: argparse.Namespace) -> int:
         "wall_seconds": history["wall_seconds"],
         "returns": returns,
     }
+    if selection is not None:
+        summary["selection"] = selection
     (out / "training.json").write_text(json.dumps(summary, indent=1) + "\n")
     last = returns[-10:]
     tail = f", mean return of the last {len(last)} episodes {np.mean(last):.1f}" if last else ""
     print(
-        f"wrote {out}: actor.pt, checkpoint.pt, training.json "
-        f"({plural(agent.episodes, 'episode')}, {history['wall_seconds']:.0f} s{tail})"
+        f"wrote {out}: actor.pt, checkpoint.pt, training.json"
+        + (f", {SNAPSHOTS}/" if args.select else "")
+        + f" ({plural(agent.episodes, 'episode')}, {history['wall_seconds']:.0f} s{tail})"
     )
     return 0
+
+
+def _snapshot(out: Path, step: int) -> Path:
+    """The file of the actor kept at a step (the folder made if missing)."""
+    folder = out / SNAPSHOTS
+    folder.mkdir(exist_ok=True)
+    return folder / f"actor-{step:09d}.pt"
+
+
+def _select(
+    out: Path, episodes: int, env: Any, *, last: tuple[Any, int]
+) -> tuple[Any, dict[str, Any]]:
+    """The actor with the lowest held-out CVaR(0.9), and every one's scores.
+
+    The candidates are the kept actors (one per checkpoint) and ``last``, the
+    final actor and its step, unless a checkpoint kept it already; it is not
+    written, so a resumed run's candidates are the uninterrupted run's.
+    """
+    import numpy as np
+
+    from rs3kit.baselines.sdpg import episode_costs, load_actor
+    from rs3kit.risk import CVaR
+
+    cvar = CVaR(0.9)
+    kept = [load_actor(path) for path in sorted((out / SNAPSHOTS).glob("actor-*.pt"))]
+    candidates = [(actor, int(metadata["steps"])) for actor, metadata in kept]
+    if not candidates or candidates[-1][1] != last[1]:
+        candidates.append(last)
+    scores, best = [], None
+    for actor, step in candidates:
+        costs = episode_costs(actor, env, episodes, seed=SELECT_SEED)
+        score = {
+            "step": step,
+            "mean": float(np.mean(costs)),
+            "cvar": float(cvar(costs[None])[0]),
+        }
+        scores.append(score)
+        if best is None or score["cvar"] <= best[1]["cvar"]:  # ties: the later actor
+            best = (actor, score)
+    assert best is not None  # the last actor is always a candidate
+    chosen = best[1]
+    print(
+        f"selected the actor of step {chosen['step']} of {plural(len(scores), 'kept actor')}: "
+        f"CVaR(0.9) {chosen['cvar']:.1f}, mean {chosen['mean']:.1f} over "
+        f"{plural(episodes, 'held-out episode')} (seeds {SELECT_SEED}-{SELECT_SEED + episodes - 1})"
+    )
+    selection = {
+        "episodes": episodes,
+        "seed": SELECT_SEED,
+        "risk": "CVaR(0.9) of the cost",
+        "step": chosen["step"],
+        "scores": scores,
+    }
+    return best[0], selection

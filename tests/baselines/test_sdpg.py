@@ -156,6 +156,7 @@ def test_networks_are_seeded_without_touching_torchs_global_state() -> None:
         ({"hidden": (4,)}, "two layer sizes"),
         ({"discount": 1.5}, "discount"),
         ({"batch_norm": 1}, "batch_norm"),
+        ({"bootstrap_truncated": "yes"}, "bootstrap_truncated"),
     ],
 )
 def test_bad_settings_are_named(settings, match: str) -> None:
@@ -205,6 +206,53 @@ def test_a_short_training_run_improves_the_pendulum_return() -> None:
     after = np.mean([_episode_return(env, agent, 100 + k) for k in range(3)])
     # Hanging down costs about 2750; 20 episodes of training reach about 950.
     assert after > before + 800, (before, after)
+
+
+@pytest.mark.parametrize(
+    ("bootstrap_truncated", "terminates", "bootstraps"),
+    [(False, False, False), (True, False, True), (True, True, False)],
+)
+def test_an_episodes_end_bootstraps_only_a_time_limit_and_only_when_asked(
+    bootstrap_truncated: bool, terminates: bool, bootstraps: bool
+) -> None:
+    """Five 10-step episodes of 3-step returns: three windows of each hold the last step."""
+    gymnasium = pytest.importorskip("gymnasium")
+    from rs3kit.envs import pendulum_env
+
+    class Terminates(gymnasium.Wrapper):
+        """The time limit reported as a terminal state."""
+
+        def step(self, action):
+            state, reward, terminated, truncated, info = self.env.step(action)
+            return state, reward, terminated or truncated, False, info
+
+    env = pendulum_env(control_noise=0.0, steps=10)
+    env = Terminates(env) if terminates else env
+    config = SDPGConfig(
+        hidden=(4, 4), n_step=3, discount=0.9, warmup=10**6, bootstrap_truncated=bootstrap_truncated
+    )
+    agent = SDPG(2, 1, [-10.0], [10.0], angles=(0,), config=config, seed=0)
+    agent.train(env, 50, rng=np.random.default_rng(0))
+    weights = agent.replay.bootstrap[: agent.replay.size].reshape(5, 10)
+    inside = np.full(7, 0.9**3)  # the n-step windows that end before the last step
+    end = [0.9**3, 0.9**2, 0.9] if bootstraps else [0.0, 0.0, 0.0]  # the three that hold it
+    np.testing.assert_allclose(weights, np.tile(np.r_[inside, end], (5, 1)), rtol=1e-6)
+
+
+def test_episode_costs_are_the_negated_returns_of_the_actors_episodes() -> None:
+    from rs3kit.baselines.sdpg import episode_costs
+
+    env = _pendulum()
+    agent = SDPG(2, 1, [-10.0], [10.0], angles=(0,), config=SDPGConfig(hidden=(8, 8)), seed=3)
+    costs = episode_costs(agent.actor, env, 3, seed=40)
+    assert costs.shape == (3,)
+    expected = [-_episode_return(env, agent, 40 + k) for k in range(3)]
+    np.testing.assert_array_equal(costs, expected)
+    assert len(set(costs)) == 3  # the seeds give the environment's noise
+    with pytest.raises(ValueError, match="episodes"):
+        episode_costs(agent.actor, env, 0, seed=0)
+    with pytest.raises(TypeError, match="SDPGActor"):
+        episode_costs(agent, env, 1, seed=0)
 
 
 def test_training_is_reproducible_from_the_seeds() -> None:

@@ -8,6 +8,7 @@ import pytest
 torch = pytest.importorskip("torch")
 from rs3kit.baselines.sdpg import (  # noqa: E402
     SDPGActor,
+    SDPGConfig,
     actor_controller,
     load_actor,
     packaged_actors,
@@ -70,6 +71,20 @@ def test_the_shipped_actors_cover_table_1_with_their_provenance() -> None:
         settings = json.loads((cell / "settings.json").read_text())
         assert (settings["system"], settings["noise"]) == (system, noise)
         assert actor.first.out_features == settings["config"]["hidden"][0]
+        # The recorded command is the settings it was trained with: the defaults, --hidden, --set.
+        words = metadata["command"].split()
+        config = SDPGConfig().to_dict()
+        if "--hidden" in words:
+            at = words.index("--hidden")
+            config["hidden"] = [int(words[at + 1]), int(words[at + 2])]
+        for i, word in enumerate(words):
+            if word == "--set":
+                key, value = words[i + 1].split("=", 1)
+                config[key] = json.loads(value)
+        assert settings["config"] == config, cell.name
+        select = int(words[words.index("--select") + 1]) if "--select" in words else 0
+        assert settings.get("select", 0) == select, cell.name
+        assert ("selected_step" in metadata) == bool(select), cell.name
         total += sum(path.stat().st_size for path in cell.iterdir())
     assert total < 400_000  # "a few hundred KB at most in all"
 

@@ -73,6 +73,68 @@ def test_set_changes_a_setting_and_the_command_repeats_it(tmp_path, capsys) -> N
     assert "resuming at step 100" in capsys.readouterr().out
 
 
+def test_select_ships_the_kept_actor_with_the_lowest_held_out_cvar(tmp_path, capsys) -> None:
+    import torch
+
+    from rs3kit.baselines.sdpg import episode_costs
+    from rs3kit.envs import pendulum_env
+
+    out = tmp_path / "run"
+    argv = ["train", "sdpg", "pendulum", "--noise", "1", "--steps", "300", "--out", str(out)]
+    assert main([*argv, *TINY, "--select", "2"]) == 0
+    printed = capsys.readouterr().out
+    kept = sorted((out / "snapshots").glob("actor-*.pt"))
+    assert len(kept) == 3  # one per episode's checkpoint, the last one included
+    # Each kept actor scored independently: the CVaR(0.9) of two costs is the larger.
+    env = pendulum_env(control_noise=1.0)
+    scores = [max(episode_costs(load_actor(path)[0], env, 2, seed=7000)) for path in kept]
+    # No gradient step before the warm-up's 256 transitions: the first two tie (the later wins).
+    best = max(i for i, score in enumerate(scores) if score == min(scores))
+    summary = json.loads((out / "training.json").read_text())["selection"]
+    assert [s["cvar"] for s in summary["scores"]] == pytest.approx(scores)
+    assert summary["step"] == 100 * (best + 1)
+    assert f"selected the actor of step {summary['step']} of 3 kept actors" in printed
+    shipped, metadata = load_actor(out / "actor.pt")
+    chosen, _ = load_actor(kept[best])
+    for name, tensor in chosen.state_dict().items():
+        assert torch.equal(shipped.state_dict()[name], tensor), name
+    assert metadata["selected_step"] == summary["step"]
+    assert metadata["steps"] == 300
+    assert metadata["command"].endswith("--select 2 --checkpoint-every 1")
+    # Starting afresh clears the kept actors of the earlier run.
+    assert main([*argv, "--hidden", "8", "8", "--overwrite"]) == 0
+    assert not (out / "snapshots").exists()
+
+
+def test_a_resumed_selection_has_the_uninterrupted_runs_candidates(tmp_path, capsys) -> None:
+    def run(out, steps: int) -> dict:
+        argv = ["train", "sdpg", "pendulum", "--noise", "1", "--out", str(out), "--steps"]
+        tiny = ["--hidden", "8", "8", "--checkpoint-every", "2", "--select", "1"]
+        assert main([*argv, str(steps), *tiny]) == 0
+        return json.loads((out / "training.json").read_text())["selection"]
+
+    # 100-step episodes: checkpoints at 200 and 400; the last actor (300) is scored, not kept.
+    first = run(tmp_path / "resumed", 300)
+    assert [score["step"] for score in first["scores"]] == [200, 300]
+    resumed = run(tmp_path / "resumed", 400)
+    uninterrupted = run(tmp_path / "uninterrupted", 400)
+    assert [score["step"] for score in resumed["scores"]] == [200, 400]
+    assert resumed == uninterrupted
+    # The checkpoints are the candidates: another spacing is another run.
+    argv = ["train", "sdpg", "pendulum", "--noise", "1", "--out", str(tmp_path / "resumed")]
+    capsys.readouterr()
+    assert main([*argv, "--hidden", "8", "8", "--select", "1", "--checkpoint-every", "3"]) == 2
+    assert "(differing: checkpoint_every)" in capsys.readouterr().err
+
+
+def test_another_config_names_the_fields_that_differ(tmp_path, capsys) -> None:
+    argv = ["train", "sdpg", "pendulum", "--noise", "1", "--out", str(tmp_path), "--steps", "100"]
+    assert main([*argv, *TINY]) == 0
+    capsys.readouterr()
+    assert main([*argv, *TINY, "--set", "critic_lr=0.001"]) == 2
+    assert "(differing: config.critic_lr)" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize(
     ("argv", "match"),
     [
@@ -82,6 +144,7 @@ def test_set_changes_a_setting_and_the_command_repeats_it(tmp_path, capsys) -> N
         (["train", "sdpg", "acrobot", "--noise", "1"], "invalid choice"),
         (["train", "sdpg", "pendulum", "--noise", "-1"], "noise"),
         (["train", "sdpg", "pendulum", "--noise", "1", "--steps", "0"], "steps"),
+        (["train", "sdpg", "pendulum", "--noise", "1", "--select", "-2"], "--select"),
     ],
 )
 def test_bad_arguments_are_one_line(argv, match, capsys) -> None:
