@@ -609,9 +609,7 @@ class SDPG:
         x = as_array(state, "state", ndim=1, shape=(self.nx,))
         check_finite(x, "state")
         self.actor.eval()
-        with torch.no_grad():
-            u = self.actor(torch.as_tensor(x, dtype=torch.float32)[None])[0]
-        return u.double().numpy()
+        return _control(self.actor, x)
 
     def _noise(self, batch: int) -> Tensor:
         """Critic noise ``z ~ N(0, 1)`` of shape ``(batch, K, noise_dims)``."""
@@ -926,6 +924,13 @@ def actor_controller(actor: SDPGActor) -> Any:
     return PolicyController(policy, policy.initial_parameters())
 
 
+def _control(actor: SDPGActor, state: ArrayLike) -> FloatArray:
+    """The actor's control (nu,) at one state (nx,), in float64."""
+    with torch.no_grad():
+        x = torch.as_tensor(np.asarray(state), dtype=torch.float32)[None]
+        return actor(x)[0].double().numpy()
+
+
 def episode_costs(actor: SDPGActor, env: Any, episodes: int, *, seed: int) -> FloatArray:
     """The costs (negated returns) of an actor's episodes in an environment.
 
@@ -968,10 +973,7 @@ def episode_costs(actor: SDPGActor, env: Any, episodes: int, *, seed: int) -> Fl
         state, _ = env.reset(seed=seed + k)
         total, done = 0.0, False
         while not done:
-            with torch.no_grad():
-                x = torch.as_tensor(np.asarray(state), dtype=torch.float32)[None]
-                control = actor(x)[0].double().numpy()
-            state, reward, terminated, truncated, _ = env.step(control)
+            state, reward, terminated, truncated, _ = env.step(_control(actor, state))
             total += float(reward)
             done = bool(terminated or truncated)
         costs[k] = -total
