@@ -27,6 +27,7 @@ from rs3kit.experiments.belief import BELIEF_SETUPS
 from rs3kit.experiments.risk_tasks import RISK_TASKS
 
 if TYPE_CHECKING:
+    from rs3kit.experiments.report import RiskDifference
     from rs3kit.experiments.table1 import Table1Row
 
 BELIEF_NAMES = tuple(BELIEF_SETUPS)
@@ -388,7 +389,12 @@ def _sweep(args: argparse.Namespace) -> int:
         load_settings,
         settings_toml,
     )
-    from rs3kit.experiments.report import risk_differences, summarise, write_report
+    from rs3kit.experiments.report import (
+        risk_differences,
+        stored_costs,
+        summarise,
+        write_report,
+    )
     from rs3kit.experiments.sweep import ResultStore, dask_executor, run_sweep, table1_tasks
 
     risk = args.experiment == "risk"
@@ -438,15 +444,7 @@ def _sweep(args: argparse.Namespace) -> int:
             f"Risk sensitivity: RS3 (CVaR 0.9) against MPPI (mean), {episodes} episodes from "
             f"seed {first}, settings {args.settings}, {noise_model} noise"
         )
-        print(
-            f"{'setting':<14}{'CVaR RS3':>10}{'CVaR MPPI':>11}{'difference [90 % CI]':>26}"
-            f"{'mean difference [90 % CI]':>31}"
-        )
-        for d in risk_differences(store, keys):
-            cvar = _with_interval(d.cvar_difference, d.cvar_difference_ci)
-            mean = _with_interval(d.mean_difference, d.mean_difference_ci)
-            setting = f"{d.system[:4]} {d.noise}"
-            print(f"{setting:<14}{d.cvar_rs3:10.1f}{d.cvar_mppi:11.1f}{cvar:>26}{mean:>31}")
+        _print_differences(risk_differences(store, keys), "MPPI")
         print(counts)
         print(wrote + ", risk.json")
         return 0 if summary.failed == 0 else 1
@@ -458,27 +456,44 @@ def _sweep(args: argparse.Namespace) -> int:
         for method, by_noise in table.items():
             for noise, (mean, var, cvar) in by_noise.items():
                 rows.append(Table1Row(system, noise, f"{method} (paper)", mean, var, cvar, 0))
+    differences = []
     if args.sdpg is not None:
-        rows += _sdpg_rows(args, episodes, first, noise_model)
+        sdpg, differences = _sdpg(args, episodes, first, noise_model, stored_costs(store, keys))
+        rows += sdpg
     print(
         f"Table 1: episode costs over {episodes} seeded episodes per setting (noise std s), "
         f"settings {args.settings}, {noise_model} noise"
     )
     print(format_table1(rows))
+    if differences:
+        print("RS3 (CVaR 0.9) against the trained SDPG actors, paired by seed:")
+        _print_differences(differences, "SDPG")
     print(counts)
     (folder / "table1.json").write_text(json.dumps([asdict(row) for row in rows], indent=2))
-    print(wrote + ", table1.json")
+    if differences:
+        (folder / "sdpg.json").write_text(json.dumps([asdict(d) for d in differences], indent=1))
+    else:
+        (folder / "sdpg.json").unlink(missing_ok=True)  # an earlier run's, not this table's
+    print(wrote + ", table1.json" + (", sdpg.json" if differences else ""))
     return 0 if summary.failed == 0 else 1
 
 
-def _sdpg_rows(
-    args: argparse.Namespace, episodes: int, first: int, noise_model: str
-) -> list[Table1Row]:
-    """``--sdpg``: the trained actors' rows (a usage error if there are none, or no torch)."""
-    from rs3kit.experiments import sdpg_rows
+def _sdpg(
+    args: argparse.Namespace,
+    episodes: int,
+    first: int,
+    noise_model: str,
+    costs: dict[tuple[str, float], dict[str, dict[int, float]]],
+) -> tuple[list[Table1Row], list[RiskDifference]]:
+    """``--sdpg``: the trained actors' rows and RS3 minus SDPG where RS3 ran on the same seeds.
+
+    A usage error if there are no actors, or no torch.
+    """
+    from rs3kit.experiments import Table1Row, sdpg_evaluations
+    from rs3kit.experiments.report import baseline_difference
 
     try:
-        rows = sdpg_rows(
+        evaluations = sdpg_evaluations(
             args.sdpg or None,
             episodes=episodes,
             seed=first,
@@ -488,8 +503,30 @@ def _sdpg_rows(
         )
     except (ImportError, ValueError) as error:
         raise UsageError(f"--sdpg: {error}") from None
-    print(f"SDPG: {len(rows)} trained actors evaluated on the same {episodes} seeds")
-    return rows
+    print(f"SDPG: {len(evaluations)} trained actors evaluated on the same {episodes} seeds")
+    rows, differences = [], []
+    for (system, noise), result in evaluations.items():
+        statistics = (result.mean, result.var, result.cvar)
+        rows.append(Table1Row(system, noise, "SDPG", *statistics, episodes))
+        sdpg = dict(zip(result.seeds.tolist(), result.costs.tolist(), strict=True))
+        rs3 = costs.get((system, noise), {}).get("RS3", {})
+        difference = baseline_difference(system, noise, rs3, sdpg, "SDPG")
+        if difference is not None:
+            differences.append(difference)
+    return rows, differences
+
+
+def _print_differences(differences: list[RiskDifference], baseline: str) -> None:
+    """Print RS3 minus the baseline per setting, with the paired intervals."""
+    print(
+        f"{'setting':<14}{'CVaR RS3':>10}{'CVaR ' + baseline:>11}{'difference [90 % CI]':>26}"
+        f"{'mean difference [90 % CI]':>31}"
+    )
+    for d in differences:
+        cvar = _with_interval(d.cvar_difference, d.cvar_difference_ci)
+        mean = _with_interval(d.mean_difference, d.mean_difference_ci)
+        setting = f"{d.system[:4]} {d.noise}"
+        print(f"{setting:<14}{d.cvar_rs3:10.1f}{d.cvar_baseline:11.1f}{cvar:>26}{mean:>31}")
 
 
 def _claim_store(folder: Path, config: dict[str, object], overwrite: bool) -> None:
@@ -501,7 +538,7 @@ def _claim_store(folder: Path, config: dict[str, object], overwrite: bool) -> No
     """
     if not folder.is_dir():
         return
-    known = (*_STORE_PARTS, "report.md", "report.json", "risk.json", "table1.json")
+    known = (*_STORE_PARTS, "report.md", "report.json", "risk.json", "sdpg.json", "table1.json")
     ours = [p for p in folder.iterdir() if p.name in known or p.name.startswith("costs_")]
     foreign = [p.name for p in folder.iterdir() if p not in ours and not p.name.startswith(".")]
     if foreign and not overwrite:

@@ -94,6 +94,7 @@ from rs3kit.experiments.table1 import (
     Table1Row,
     format_table1,
     reproduce_table1,
+    sdpg_evaluations,
     sdpg_rows,
 )
 from rs3kit.experiments.tuning import (
@@ -175,6 +176,7 @@ __all__ = [
     "run_setup",
     "run_sweep",
     "run_task",
+    "sdpg_evaluations",
     "sdpg_rows",
     "settings_toml",
     "suggest_cell",

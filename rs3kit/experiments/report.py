@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -13,7 +14,15 @@ from rs3kit.experiments.sweep import METHODS, ResultStore, bootstrap_interval
 from rs3kit.experiments.table1 import Table1Row, format_table1
 from rs3kit.risk import CVaR, VaR
 
-__all__ = ["ReportRow", "RiskDifference", "risk_differences", "summarise", "write_report"]
+__all__ = [
+    "ReportRow",
+    "RiskDifference",
+    "baseline_difference",
+    "risk_differences",
+    "stored_costs",
+    "summarise",
+    "write_report",
+]
 
 
 @dataclass(frozen=True)
@@ -53,7 +62,7 @@ class ReportRow:
 
 @dataclass(frozen=True)
 class RiskDifference:
-    """RS3 against the risk-neutral baseline in one setting, on the same seeds.
+    """RS3 against a baseline in one setting, on the same seeds.
 
     Parameters
     ----------
@@ -63,33 +72,113 @@ class RiskDifference:
         The control-noise standard deviation.
     episodes : int
         Episodes both methods ran (the same seeds).
-    cvar_rs3, cvar_mppi : float
-        CVaR(0.9) of the episode costs of RS3 (CVaR-optimising) and MPPI
-        (expectation-optimising).
+    cvar_rs3, cvar_baseline : float
+        CVaR(0.9) of the episode costs of RS3 (CVaR-optimising) and of the
+        baseline.
     cvar_difference : float
-        ``cvar_rs3 - cvar_mppi``: negative where CVaR optimisation lowers
-        the tail.
+        ``cvar_rs3 - cvar_baseline``: negative where RS3 has the lighter
+        tail.
     cvar_difference_ci : tuple of float
         Its 90 % paired-bootstrap interval (episodes resampled together).
     mean_difference : float
         The difference of the means.
     mean_difference_ci : tuple of float
         Its 90 % paired-bootstrap interval.
+    baseline : str, default "MPPI"
+        The baseline: ``"MPPI"`` (expectation-optimising, in the sweep's
+        store) or ``"SDPG"`` (trained actors, :func:`baseline_difference`).
     """
 
     system: str
     noise: float
     episodes: int
     cvar_rs3: float
-    cvar_mppi: float
+    cvar_baseline: float
     cvar_difference: float
     cvar_difference_ci: tuple[float, float]
     mean_difference: float
     mean_difference_ci: tuple[float, float]
+    baseline: str = "MPPI"
 
 
 def _cvar(costs: np.ndarray) -> float:
     return float(CVaR(0.9)(costs[None])[0])
+
+
+def baseline_difference(
+    system: str,
+    noise: float,
+    rs3: Mapping[int, float],
+    baseline: Mapping[int, float],
+    name: str,
+) -> RiskDifference | None:
+    """RS3 minus a baseline on the seeds both ran, with paired-bootstrap intervals.
+
+    Parameters
+    ----------
+    system : str
+        The system.
+    noise : float
+        The control-noise standard deviation.
+    rs3, baseline : mapping of int to float
+        Episode cost by episode seed, of RS3 and of the baseline.
+    name : str
+        The baseline's name (``RiskDifference.baseline``).
+
+    Returns
+    -------
+    RiskDifference or None
+        None where the two share no seed.
+    """
+    seeds = sorted(set(rs3) & set(baseline))
+    if not seeds:
+        return None
+    costs = np.array([[rs3[s], baseline[s]] for s in seeds])  # (E, 2), paired by seed
+
+    def cvar_gap(rows: np.ndarray) -> float:
+        return _cvar(rows[:, 0]) - _cvar(rows[:, 1])
+
+    def mean_gap(rows: np.ndarray) -> float:
+        return float(rows[:, 0].mean() - rows[:, 1].mean())
+
+    return RiskDifference(
+        system=system,
+        noise=float(noise),
+        episodes=len(seeds),
+        cvar_rs3=_cvar(costs[:, 0]),
+        cvar_baseline=_cvar(costs[:, 1]),
+        cvar_difference=cvar_gap(costs),
+        cvar_difference_ci=bootstrap_interval(costs, cvar_gap),
+        mean_difference=mean_gap(costs),
+        mean_difference_ci=bootstrap_interval(costs, mean_gap),
+        baseline=name,
+    )
+
+
+def stored_costs(
+    store: ResultStore, keys: set[str] | None = None
+) -> dict[tuple[str, float], dict[str, dict[int, float]]]:
+    """The stored episode costs by setting, method and episode seed.
+
+    Parameters
+    ----------
+    store : ResultStore
+        A sweep's results.
+    keys : set of str, optional
+        Only these tasks.
+
+    Returns
+    -------
+    dict
+        ``{(system, noise): {method: {seed: cost}}}``.
+    """
+    costs: dict[tuple[str, float], dict[str, dict[int, float]]] = {}
+    for result in store.results():
+        if keys is not None and result["key"] not in keys:
+            continue
+        cell = costs.setdefault((result["system"], float(result["noise"])), {})
+        cell.setdefault(result["method"], {})[int(result["seed"])] = float(result["cost"])
+    return costs
 
 
 def risk_differences(store: ResultStore, keys: set[str] | None = None) -> list[RiskDifference]:
@@ -107,42 +196,14 @@ def risk_differences(store: ResultStore, keys: set[str] | None = None) -> list[R
     list of RiskDifference
         Sorted by system and noise; empty where no setting has both methods.
     """
-    paired: dict[tuple[str, float], dict[str, dict[int, float]]] = {}
-    for result in store.results():
-        if keys is not None and result["key"] not in keys:
-            continue
-        cell = paired.setdefault((result["system"], float(result["noise"])), {})
-        cell.setdefault(result["method"], {})[int(result["seed"])] = float(result["cost"])
     differences = []
     for (system, noise), methods in sorted(
-        paired.items(), key=lambda i: (i[0][0] != "pendulum", i[0][1])
+        stored_costs(store, keys).items(), key=lambda i: (i[0][0] != "pendulum", i[0][1])
     ):
-        if "RS3" not in methods or "MPPI" not in methods:
-            continue
-        seeds = sorted(set(methods["RS3"]) & set(methods["MPPI"]))
-        if not seeds:
-            continue
-        costs = np.array([[methods["RS3"][s], methods["MPPI"][s]] for s in seeds])
-
-        def cvar_gap(rows: np.ndarray) -> float:
-            return _cvar(rows[:, 0]) - _cvar(rows[:, 1])
-
-        def mean_gap(rows: np.ndarray) -> float:
-            return float(rows[:, 0].mean() - rows[:, 1].mean())
-
-        differences.append(
-            RiskDifference(
-                system=system,
-                noise=noise,
-                episodes=len(seeds),
-                cvar_rs3=_cvar(costs[:, 0]),
-                cvar_mppi=_cvar(costs[:, 1]),
-                cvar_difference=cvar_gap(costs),
-                cvar_difference_ci=bootstrap_interval(costs, cvar_gap),
-                mean_difference=mean_gap(costs),
-                mean_difference_ci=bootstrap_interval(costs, mean_gap),
-            )
-        )
+        if "RS3" in methods and "MPPI" in methods:
+            difference = baseline_difference(system, noise, methods["RS3"], methods["MPPI"], "MPPI")
+            if difference is not None:
+                differences.append(difference)
     return differences
 
 
@@ -295,8 +356,9 @@ def write_report(directory: str | Path) -> Path:
         for d in differences:
             lines.append(
                 f"| {d.system} | {d.noise} | {d.episodes} | {d.cvar_rs3:.1f} | "
-                f"{d.cvar_mppi:.1f} | {d.cvar_difference:+.1f} [{d.cvar_difference_ci[0]:+.1f}, "
-                f"{d.cvar_difference_ci[1]:+.1f}] | {d.mean_difference:+.1f} "
+                f"{d.cvar_baseline:.1f} | {d.cvar_difference:+.1f} "
+                f"[{d.cvar_difference_ci[0]:+.1f}, {d.cvar_difference_ci[1]:+.1f}] | "
+                f"{d.mean_difference:+.1f} "
                 f"[{d.mean_difference_ci[0]:+.1f}, {d.mean_difference_ci[1]:+.1f}] |"
             )
         lines.append("")

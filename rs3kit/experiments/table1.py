@@ -8,8 +8,16 @@ from pathlib import Path
 from rs3kit.experiments.comparison import PAPER_TABLE1, run_setup
 from rs3kit.experiments.settings import DEFAULT_SETTINGS, load_settings
 from rs3kit.risk import CVaR, Expectation
+from rs3kit.sim import Evaluation
 
-__all__ = ["SETTINGS", "Table1Row", "format_table1", "reproduce_table1", "sdpg_rows"]
+__all__ = [
+    "SETTINGS",
+    "Table1Row",
+    "format_table1",
+    "reproduce_table1",
+    "sdpg_evaluations",
+    "sdpg_rows",
+]
 
 #: ``(system, noise)`` of every column of the paper's Table 1.
 SETTINGS: tuple[tuple[str, float], ...] = (
@@ -156,7 +164,7 @@ def actor_files(folder: str | Path) -> list[tuple[str, float, Path]]:
     return found
 
 
-def sdpg_rows(
+def sdpg_evaluations(
     actors: str | Path | None = None,
     *,
     episodes: int = 50,
@@ -164,13 +172,14 @@ def sdpg_rows(
     settings: str | Path = DEFAULT_SETTINGS,
     noise_model: str | None = None,
     progress: bool = False,
-) -> list[Table1Row]:
+) -> dict[tuple[str, float], Evaluation]:
     """Evaluate trained SDPG actors on Table 1's plant, cost and episode seeds.
 
     Each actor runs as a fixed policy (no planning) on the same seeded
     episodes as RS3 (:func:`rs3kit.experiments.comparison.run_setup`): the
     same initial state, control noise and cost as the setting of
-    ``settings``.
+    ``settings``, so its episode costs pair with RS3's seed by seed
+    (:func:`rs3kit.experiments.report.baseline_difference`).
 
     Parameters
     ----------
@@ -179,7 +188,7 @@ def sdpg_rows(
         (what ``rs3kit train sdpg SYSTEM --noise S --out DIR/SYSTEM-sS``
         writes); by default the actors shipped with rs3kit
         (:func:`rs3kit.baselines.sdpg.packaged_actors`). Settings without an
-        actor get no row.
+        actor are left out.
     episodes : int, default 50
         Episodes per setting.
     seed : int, default 1000
@@ -193,8 +202,10 @@ def sdpg_rows(
 
     Returns
     -------
-    list of Table1Row
-        One ``"SDPG"`` row per setting that has an actor.
+    dict
+        ``{(system, noise): Evaluation}`` for every setting that has an
+        actor, in Table 1's order; each :class:`rs3kit.sim.Evaluation` holds
+        the ``(episodes,)`` costs and their seeds.
 
     Raises
     ------
@@ -211,7 +222,7 @@ def sdpg_rows(
     except ValueError as error:
         raise ValueError(f"actors: {error}") from None
     chosen = load_settings(settings)
-    rows = []
+    evaluations = {}
     for system, noise, path in found:
         actor, metadata = load_actor(path)
         trained = (metadata.get("system", system), float(metadata.get("noise", noise)))
@@ -222,12 +233,50 @@ def sdpg_rows(
             )
             raise ValueError(message)
         setup = chosen.setup(system, noise, noise_model=noise_model)
-        result, _ = run_setup(
+        evaluations[system, noise], _ = run_setup(
             setup, episodes, seed=seed, progress=progress, controller=actor_controller(actor)
         )
-        statistics = (result.mean, result.var, result.cvar)
-        rows.append(Table1Row(system, noise, "SDPG", *statistics, episodes))
-    return rows
+    return evaluations
+
+
+def sdpg_rows(
+    actors: str | Path | None = None,
+    *,
+    episodes: int = 50,
+    seed: int = 1000,
+    settings: str | Path = DEFAULT_SETTINGS,
+    noise_model: str | None = None,
+    progress: bool = False,
+) -> list[Table1Row]:
+    """The Table 1 rows of trained SDPG actors, evaluated on RS3's seeds.
+
+    Parameters
+    ----------
+    actors, episodes, seed, settings, noise_model, progress
+        As for :func:`sdpg_evaluations`.
+
+    Returns
+    -------
+    list of Table1Row
+        One ``"SDPG"`` row per setting that has an actor.
+
+    Raises
+    ------
+    ValueError, ImportError
+        As :func:`sdpg_evaluations`.
+    """
+    evaluations = sdpg_evaluations(
+        actors,
+        episodes=episodes,
+        seed=seed,
+        settings=settings,
+        noise_model=noise_model,
+        progress=progress,
+    )
+    return [
+        Table1Row(system, noise, "SDPG", result.mean, result.var, result.cvar, episodes)
+        for (system, noise), result in evaluations.items()
+    ]
 
 
 def format_table1(rows: list[Table1Row]) -> str:

@@ -113,6 +113,45 @@ def test_reproduce_table1_adds_the_sdpg_row(tmp_path, capsys, monkeypatch) -> No
     assert any(line.startswith("SDPG ") for line in printed.splitlines())
 
 
+def test_reproduce_table1_pairs_rs3_with_sdpg_seed_by_seed(tmp_path, capsys, monkeypatch) -> None:
+    import rs3kit.experiments as experiments
+    from rs3kit.cli import main
+    from rs3kit.experiments.report import stored_costs
+    from rs3kit.experiments.sweep import ResultStore
+
+    monkeypatch.setattr(experiments, "SETTINGS", (("pendulum", 1.0),))
+    monkeypatch.setattr(experiments, "METHODS", ("RS3",))
+    actors = tmp_path / "actors"
+    actor = _actor_folder(actors)
+    out = tmp_path / "out"
+    argv = ["reproduce", "table1", "--episodes", "3", "--out", str(out), "--sdpg", str(actors)]
+    assert main(argv) == 0
+    printed = capsys.readouterr().out
+    folder = out / "table1" / "tuned-unclipped"
+    (saved,) = json.loads((folder / "sdpg.json").read_text())
+    # Independently: RS3's stored costs and the actor's own episodes, seed by seed.
+    rs3 = stored_costs(ResultStore(folder))["pendulum", 1.0]["RS3"]
+    setup = load_settings("tuned").setup("pendulum", 1.0)
+    evaluation, _ = run_setup(setup, 3, seed=1000, controller=actor_controller(actor))
+    assert sorted(rs3) == evaluation.seeds.tolist() == [1000, 1001, 1002]
+    gap = np.array([rs3[s] for s in evaluation.seeds.tolist()]) - evaluation.costs
+    assert saved["baseline"] == "SDPG"
+    assert saved["episodes"] == 3
+    # CVaR(0.9) of three costs is the worst; the mean difference is the mean gap.
+    assert saved["cvar_rs3"] == pytest.approx(max(rs3.values()), rel=1e-12)
+    assert saved["cvar_baseline"] == pytest.approx(evaluation.costs.max(), rel=1e-12)
+    assert saved["mean_difference"] == pytest.approx(gap.mean(), rel=1e-9)
+    low, high = saved["mean_difference_ci"]
+    assert gap.min() - 1e-9 <= low <= saved["mean_difference"] <= high <= gap.max() + 1e-9
+    assert "RS3 (CVaR 0.9) against the trained SDPG actors, paired by seed:" in printed
+    assert f"{saved['cvar_difference']:+.1f}" in printed
+    assert "sdpg.json" in printed.splitlines()[-1]
+    # Run again without --sdpg (every episode stored): the table has no SDPG, nor its file.
+    assert main(argv[:-2]) == 0
+    assert not (folder / "sdpg.json").exists()
+    assert "sdpg.json" not in capsys.readouterr().out
+
+
 @pytest.mark.parametrize(
     ("argv", "match"),
     [

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rs3kit.experiments.report import risk_differences, write_report
+from rs3kit.experiments.report import baseline_difference, risk_differences, write_report
 from rs3kit.experiments.sweep import ResultStore, bootstrap_interval, table1_tasks
 
 
@@ -46,7 +46,7 @@ def test_the_difference_is_the_cvar_difference_with_a_paired_interval(tmp_path: 
     (difference,) = risk_differences(_store(tmp_path, rs3, mppi))
     assert difference.episodes == 40
     assert difference.cvar_rs3 == pytest.approx(_cvar(rs3))
-    assert difference.cvar_mppi == pytest.approx(_cvar(mppi))
+    assert difference.cvar_baseline == pytest.approx(_cvar(mppi))
     assert difference.cvar_difference == pytest.approx(_cvar(rs3) - _cvar(mppi))
     assert difference.mean_difference == pytest.approx(rs3.mean() - mppi.mean())
     low, high = difference.mean_difference_ci
@@ -71,3 +71,25 @@ def test_no_section_without_both_methods(tmp_path: Path) -> None:
     assert risk_differences(store) == []
     with pytest.raises(ValueError, match=r"\(E,\) or \(E, k\)"):
         bootstrap_interval(np.zeros((2, 2, 2)), np.mean)
+
+
+def test_a_baseline_difference_pairs_only_the_seeds_both_ran() -> None:
+    rs3 = {1000 + i: 200.0 + i for i in range(40)}
+    baseline = {1000 + i: 210.0 + i for i in range(5, 45)}  # seeds 1005-1044
+    difference = baseline_difference("cartpole", 1.0, rs3, baseline, "SDPG")
+    assert difference is not None
+    assert (difference.baseline, difference.episodes) == ("SDPG", 35)  # seeds 1005-1039
+    shared = np.arange(5.0, 40.0)
+    assert difference.cvar_rs3 == pytest.approx(_cvar_of(200.0 + shared))
+    assert difference.cvar_baseline == pytest.approx(_cvar_of(210.0 + shared))
+    # The baseline is 10 worse on every shared seed: the paired intervals are exact.
+    assert difference.cvar_difference == pytest.approx(-10.0)
+    assert difference.cvar_difference_ci == pytest.approx((-10.0, -10.0))
+    assert difference.mean_difference_ci == pytest.approx((-10.0, -10.0))
+    assert baseline_difference("cartpole", 1.0, rs3, {5: 1.0}, "SDPG") is None
+
+
+def _cvar_of(costs: np.ndarray) -> float:
+    """CVaR(0.9) of 35 costs: the worst 3.5, the fourth worst at half weight."""
+    worst = np.sort(costs)[::-1]
+    return float((worst[:3].sum() + 0.5 * worst[3]) / 3.5)

@@ -229,6 +229,6 @@ def test_reproduce_risk_compares_rs3_and_mppi_on_the_same_seeds(
         ("cartpole", 2.0, 2),
     ]
     for d in saved:
-        assert d["cvar_difference"] == pytest.approx(d["cvar_rs3"] - d["cvar_mppi"])
+        assert d["cvar_difference"] == pytest.approx(d["cvar_rs3"] - d["cvar_baseline"])
     methods = {json.loads(p.read_text())["method"] for p in (folder / "done").glob("*.json")}
     assert methods == {"RS3", "MPPI"}
