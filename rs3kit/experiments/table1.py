@@ -252,8 +252,19 @@ def sdpg_rows(
 
     Parameters
     ----------
-    actors, episodes, seed, settings, noise_model, progress
-        As for :func:`sdpg_evaluations`.
+    actors : str or pathlib.Path, optional
+        The folder of ``SYSTEM-sS/actor.pt`` (by default the shipped actors),
+        as for :func:`sdpg_evaluations`.
+    episodes : int, default 50
+        Episodes per setting.
+    seed : int, default 1000
+        The first episode seed (RS3's).
+    settings : str or pathlib.Path, default DEFAULT_SETTINGS
+        Whose plant, cost and noise model the episodes use.
+    noise_model : {"clipped", "unclipped"}, optional
+        The plant's noise model (the settings file's by default).
+    progress : bool, default False
+        Show progress bars.
 
     Returns
     -------
