@@ -210,13 +210,12 @@ def risk_differences(store: ResultStore, keys: set[str] | None = None) -> list[R
 def _costs(
     store: ResultStore, keys: set[str] | None = None
 ) -> dict[tuple[str, float, str], np.ndarray]:
-    groups: dict[tuple[str, float, str], list[tuple[int, float]]] = {}
-    for result in store.results():
-        if keys is not None and result["key"] not in keys:
-            continue
-        key = (result["system"], float(result["noise"]), result["method"])
-        groups.setdefault(key, []).append((int(result["seed"]), float(result["cost"])))
-    return {key: np.array([c for _, c in sorted(v)]) for key, v in groups.items()}
+    """Each (system, noise, method)'s costs, ``(E,)`` in seed order."""
+    return {
+        (system, noise, method): np.array([by_seed[seed] for seed in sorted(by_seed)])
+        for (system, noise), methods in stored_costs(store, keys).items()
+        for method, by_seed in methods.items()
+    }
 
 
 def _smoothness(store: ResultStore, keys: set[str] | None) -> dict[tuple[str, float, str], float]:
