@@ -2,11 +2,16 @@
 
 from __future__ import annotations
 
+import inspect
 import os
 from importlib.util import find_spec
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import rs3kit
+
+if TYPE_CHECKING:
+    from sphinx.application import Sphinx
 
 HERE = Path(__file__).parent
 
@@ -44,6 +49,34 @@ autodoc_default_options = {
 }
 autodoc_typehints = "none"  # the docstrings carry the types, with shapes
 autodoc_member_order = "bysource"
+# torch is optional: without it, autodoc imports the modules that need it
+# (rs3kit.baselines.sdpg) against a stand-in, and their pages still show every
+# docstring; the tutorials' torch parts say that torch is not installed.
+autodoc_mock_imports = ["torch"] if find_spec("torch") is None else []
+
+
+def _init_signature(
+    app: Sphinx,
+    what: str,
+    name: str,
+    obj: Any,
+    options: Any,
+    signature: str | None,
+    return_annotation: str | None,
+) -> tuple[str, str | None] | None:
+    """A class on a mocked torch base: its ``__init__``'s signature, not the stand-in's."""
+    if what != "class" or signature != "(*args, **kwargs)" or "__init__" not in vars(obj):
+        return None
+    parameters = list(inspect.signature(obj.__init__).parameters.values())[1:]  # not self
+    bare = [p.replace(annotation=inspect.Parameter.empty) for p in parameters]
+    return str(inspect.Signature(bare)), return_annotation
+
+
+def setup(app: Sphinx) -> None:
+    """Connect the signature fix when torch is mocked."""
+    if autodoc_mock_imports:
+        app.connect("autodoc-process-signature", _init_signature)
+
 
 # Cross-links only through inventories kept in the repository.
 intersphinx_mapping = {

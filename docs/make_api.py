@@ -2,6 +2,8 @@
 
 Run ``python docs/make_api.py`` after changing a module's ``__all__``;
 ``tests/test_docs.py`` fails while a public symbol is missing from the page.
+Without torch the modules that need it are imported against Sphinx's
+stand-in for it, as the docs build does: the page is the same either way.
 """
 
 from __future__ import annotations
@@ -10,7 +12,9 @@ import importlib
 import inspect
 import re
 import sys
+from importlib.util import find_spec
 from pathlib import Path
+from types import ModuleType
 
 # The public modules, in reading order (the top-level package re-exports).
 MODULES = {
@@ -49,6 +53,16 @@ def _home(package: str, symbol: str) -> str:
     return package
 
 
+def _import(name: str) -> ModuleType:
+    """Import a public module; without torch, against Sphinx's stand-in for it."""
+    if find_spec("torch") is not None:
+        return importlib.import_module(name)
+    from sphinx.ext.autodoc.mock import mock
+
+    with mock(["torch"]):
+        return importlib.import_module(name)
+
+
 def entries() -> dict[str, list[str]]:
     """Each module's public names, skipping objects an earlier module lists.
 
@@ -58,7 +72,7 @@ def entries() -> dict[str, list[str]]:
     seen: set[int] = set()
     table: dict[str, list[str]] = {}
     for name in MODULES:
-        module = importlib.import_module(name)
+        module = _import(name)
         names = []
         for symbol in module.__all__:
             obj = getattr(module, symbol)

@@ -26,6 +26,7 @@ __all__ = [
     "check_std",
     "check_time_steps",
     "check_weights",
+    "returned_array",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -142,6 +143,45 @@ def as_array(
                 raise ShapeError(message)
     elif any(size < min_size for size in array.shape):
         message = f"{name} must not be empty, got shape {array.shape}"
+        raise ShapeError(message)
+    return array
+
+
+def returned_array(
+    value: ArrayLike, shape: tuple[int, ...], owner: object, method: str, where: str = ""
+) -> FloatArray:
+    """Check what a user-implemented method returned: float64 of exactly ``shape``.
+
+    Parameters
+    ----------
+    value : array_like
+        What the method returned.
+    shape : tuple of int
+        The shape it must have.
+    owner : object
+        The object whose method it is (its class names it in the message).
+    method : str
+        The method's name (``"_step"``).
+    where : str, optional
+        Where it was called, appended to the message (``" in the stepped
+        rollout"``).
+
+    Returns
+    -------
+    ndarray of shape ``shape``
+        ``value`` as float64.
+
+    Raises
+    ------
+    ShapeError
+        ``"<Class>.<method> returned shape <got><where>, expected <shape>"``.
+    TypeError
+        If ``value`` is not real numbers.
+    """
+    name = f"{type(owner).__name__}.{method}"
+    array = real_array(value, name)
+    if array.shape != tuple(shape):
+        message = f"{name} returned shape {array.shape}{where}, expected {tuple(shape)}"
         raise ShapeError(message)
     return array
 

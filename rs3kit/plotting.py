@@ -107,8 +107,12 @@ def plot_trajectories(
     dt : float
         The time step, for the time axis.
     angles : sequence of int, default ()
-        Angular states, drawn wrapped to ``(-pi, pi]`` (an upright pendulum
-        at ``2 pi`` is drawn at 0; the line breaks where the angle wraps).
+        Angular states, drawn unwrapped along time (:func:`numpy.unwrap`) and
+        shifted by whole turns so that every episode starts on the branch of
+        the first one's start (taken in ``[-pi, pi)``): episodes that start
+        together are drawn from one point, and the way each one turns stays
+        visible (an upright pendulum ends at a multiple of ``2 pi``, marked
+        by the grid).
     title : str, optional
         The figure's title.
 
@@ -122,13 +126,16 @@ def plot_trajectories(
     figure, axes = plt.subplots(len(names), 1, figsize=(7, 1.8 * len(names) + 0.4), sharex=True)
     axes = np.atleast_1d(axes)
     alpha = float(np.clip(2.0 / np.sqrt(max(len(trajectories), 1)), 0.15, 0.8))  # few: darker
-    for trajectory in trajectories:
+    unwrapped = {
+        i: _unwrapped([t.states[:, i] for t in trajectories])
+        for i in angles
+        if i < len(state_names)
+    }
+    for e, trajectory in enumerate(trajectories):
         time = dt * np.arange(trajectory.states.shape[0])
         for i in range(len(state_names)):
-            shown_time, values = time, trajectory.states[:, i]
-            if i in angles:
-                shown_time, values = _wrapped(time, values)
-            axes[i].plot(shown_time, values, color="C0", alpha=alpha, lw=0.9)
+            values = unwrapped[i][e] if i in unwrapped else trajectory.states[:, i]
+            axes[i].plot(time, values, color="C0", alpha=alpha, lw=0.9)
         for j in range(len(control_names)):
             # Control k holds over [t_k, t_k+1): repeat the last one at the end
             # so that its interval is drawn too.
@@ -137,10 +144,13 @@ def plot_trajectories(
                 time, held, where="post", color="C1", alpha=alpha, lw=0.9
             )
     for i, (axis, name) in enumerate(zip(axes, names, strict=True)):
-        axis.set_ylabel(f"{name} (wrapped)" if i in angles else name)
-        if i in angles:
-            axis.set_ylim(-np.pi * 1.05, np.pi * 1.05)
-            axis.set_yticks([-np.pi, 0.0, np.pi], ["-pi", "0", "pi"])
+        axis.set_ylabel(f"{name} (unwrapped)" if i in unwrapped else name)
+        if i in unwrapped:
+            low, high, ticks = _turn_ticks(unwrapped[i])
+            axis.set_ylim(low, high)
+            if ticks.size >= 2:
+                axis.set_yticks(ticks, [_pi_label(tick) for tick in ticks])
+            axis.yaxis.grid(True, color="0.85", lw=0.6)
     axes[-1].set_xlabel("time [s]")
     if title:
         figure.suptitle(title)
@@ -173,11 +183,46 @@ def wrap_angle(angle: ArrayLike) -> np.ndarray:
     return np.pi - np.mod(np.pi - values, 2 * np.pi)
 
 
-def _wrapped(time: np.ndarray, angle: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Wrapped angles with a gap (NaN) where they jump by more than pi."""
-    values = wrap_angle(angle)
-    jumps = np.flatnonzero(np.abs(np.diff(values)) > np.pi) + 1
-    return np.insert(time.astype(float), jumps, np.nan), np.insert(values, jumps, np.nan)
+def _unwrapped(series: Sequence[np.ndarray]) -> list[np.ndarray]:
+    """Each episode's angle ``(K + 1,)`` unwrapped along time, all starting on one branch.
+
+    The branch is the one where the first episode's start lies in
+    ``[-pi, pi)``; every other episode is shifted by whole turns to start as
+    near to it as its own start allows.
+    """
+    unwrapped = [np.unwrap(np.asarray(values, dtype=float)) for values in series]
+    starts = [values[0] for values in unwrapped if values.size and np.isfinite(values[0])]
+    if not starts:
+        return unwrapped
+    reference = -wrap_angle(-starts[0])  # in [-pi, pi)
+    if reference > np.pi - 1e-9:  # pi itself, up to rounding: -pi
+        reference -= 2 * np.pi
+    turn = 2 * np.pi
+    return [
+        values - turn * np.round((values[0] - reference) / turn)
+        if values.size and np.isfinite(values[0])
+        else values
+        for values in unwrapped
+    ]
+
+
+def _turn_ticks(series: Sequence[np.ndarray]) -> tuple[float, float, np.ndarray]:
+    """The limits of an angle panel, and the multiples of pi inside them (at most nine)."""
+    finite = np.concatenate([values[np.isfinite(values)] for values in series])
+    if finite.size == 0:
+        return -1.15 * np.pi, 1.15 * np.pi, np.pi * np.arange(-1.0, 2.0)
+    low, high = finite.min() - 0.15 * np.pi, finite.max() + 0.15 * np.pi
+    first, last = int(np.ceil(low / np.pi)), int(np.floor(high / np.pi))
+    step = max(1, int(np.ceil((last - first) / 8)))
+    return float(low), float(high), np.pi * np.arange(first, last + 1, step, dtype=float)
+
+
+def _pi_label(value: float) -> str:
+    """``-2pi``, ``-pi``, ``0``, ``pi``, ``3pi``."""
+    k = round(value / np.pi)
+    if k == 0:
+        return "0"
+    return f"{'-' if k < 0 else ''}{'' if abs(k) == 1 else abs(k)}pi"
 
 
 def plot_success(
@@ -350,6 +395,10 @@ def plot_cost_histogram(
 ) -> Path:
     """Plot a histogram of episode costs with a kernel density estimate, mean, VaR and CVaR.
 
+    The legend says how many episodes the CVaR averages (the note of ``_tail_note``),
+    and warns where they are fewer than two: with 10 episodes, CVaR(0.9) is
+    the single worst one.
+
     Parameters
     ----------
     costs : array_like of shape (E,)
@@ -392,6 +441,7 @@ def plot_cost_histogram(
             axis.axvline(value, color=colour, ls=style, lw=1.6, label=f"{label} = {value:.1f}")
         else:
             axis.plot([], [], color=colour, ls=style, label=f"{label} = {value}")
+    axis.plot([], [], " ", label=_tail_note(gamma, values.size))
     axis.set_xlabel("episode cost")
     axis.set_ylabel("density")
     if title:
@@ -402,6 +452,49 @@ def plot_cost_histogram(
     figure.savefig(target, dpi=110)
     plt.close(figure)
     return target
+
+
+def _tail_note(gamma: float, episodes: int) -> str:
+    """What the CVaR of ``episodes`` costs at level ``gamma`` averages, for a figure's legend.
+
+    The empirical CVaR is the mean of the worst ``(1 - gamma) E`` costs (the
+    one at the VaR counted in part); below two the estimate rests on one or
+    two episodes, which the note says.
+
+    Parameters
+    ----------
+    gamma : float
+        The risk level, in ``[0, 1)``.
+    episodes : int
+        The number of costs ``E``.
+
+    Returns
+    -------
+    str
+        The note (two or three lines).
+
+    Examples
+    --------
+    >>> print(_tail_note(0.9, 40))
+    CVaR 0.9: the mean of
+    the worst 4 of 40 episodes
+    >>> print(_tail_note(0.9, 10))
+    CVaR 0.9: the worst 1 of 10
+    episodes alone; too few
+    for a tail estimate (< 2)
+    """
+    tail = round((1.0 - gamma) * episodes, 6)
+    if tail >= 2:
+        return f"CVaR {gamma}: the mean of\nthe worst {tail:g} of {episodes} episodes"
+    if tail > 1:
+        return (
+            f"CVaR {gamma}: the mean of the\nworst {tail:g} of {episodes} episodes; too few\n"
+            "for a tail estimate (< 2)"
+        )
+    return (
+        f"CVaR {gamma}: the worst 1 of {episodes}\nepisode{'s' if episodes > 1 else ''} alone; "
+        "too few\nfor a tail estimate (< 2)"
+    )
 
 
 def plot_risk_measures(path: str | Path, *, gamma: float = 0.9, seed: int = 0) -> Path:

@@ -37,7 +37,15 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rs3kit._validation import as_array, check_finite, check_positive_int, check_real, check_rng
+from rs3kit._validation import (
+    as_array,
+    check_finite,
+    check_no_nan,
+    check_positive_int,
+    check_real,
+    check_rng,
+    real_array,
+)
 from rs3kit.exceptions import ShapeError, StepSizeWarning
 from rs3kit.risk.base import RiskMeasure
 from rs3kit.sampling.base import SamplingDistribution
@@ -217,6 +225,13 @@ def search_step(
         The distribution after the step
         :math:`\theta + \alpha_k F^{-1} \sum_n w_n (T(\eta_n) - \nabla A(\theta))`.
 
+    Raises
+    ------
+    ShapeError
+        If ``eta`` is not ``(N, D)`` or ``risk`` is not ``(N,)``.
+    ValueError
+        If ``risk`` holds NaN or ``-inf``, or every risk is ``+inf``.
+
     Examples
     --------
     With an exponential shape, a fixed-covariance Gaussian and a unit step,
@@ -230,8 +245,21 @@ def search_step(
     >>> search_step(dist, eta, np.array([0.0, np.log(3.0)]), Exponential(1.0), 1.0).mean
     array([-0.5])
     """
-    weights = shape(risk)
-    return distribution.update(eta, weights, step_size)
+    candidates_array = as_array(eta, "eta", ndim=2, shape=(None, distribution.dim))
+    n = candidates_array.shape[0]
+    risk_array = real_array(risk, "risk")
+    if risk_array.shape != (n,):
+        message = (
+            f"risk must have shape ({n},), one value per candidate (row of eta), "
+            f"got {risk_array.shape}"
+        )
+        raise ShapeError(message)
+    check_no_nan(risk_array, "risk")
+    if np.isneginf(risk_array).any():
+        message = "risk must not be -inf"
+        raise ValueError(message)
+    weights = shape(risk_array)
+    return distribution.update(candidates_array, weights, step_size)
 
 
 def polyak_average(average: ArrayLike | None, theta: ArrayLike, count: int) -> FloatArray:

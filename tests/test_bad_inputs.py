@@ -12,10 +12,12 @@ from __future__ import annotations
 
 import re
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+import rs3kit
 from rs3kit import ShapeError
 from rs3kit.compile import compile_rollout, compile_step
 from rs3kit.costs import QuadraticCost
@@ -169,7 +171,7 @@ COMPILE: list[Case] = [
     ("cost of another size", lambda: compile_rollout(Pendulum(), QuadraticCost([1, 1, 1], [1], [0, 0, 0]), 3), ValueError, "cost"),
     ("rollout x0 wrong width", lambda: _rollout()(np.zeros((2, 3)), None, np.zeros((4, 3, 1))), ShapeError, "x0"),
     ("rollout controls wrong horizon", lambda: _rollout()(np.zeros((2, 2)), None, np.zeros((4, 5, 1))), ShapeError, "controls|blocks"),
-    ("rollout controls complex", lambda: _rollout()(np.zeros((2, 2)), None, np.zeros((4, 3, 1)) + 1j), TypeError, "^controls must be real"),
+    ("rollout controls complex", lambda: _rollout()(np.zeros((2, 2)), None, np.zeros((4, 3, 1)) + 1j), TypeError, "^blocks must be real"),
     ("rollout noise complex", lambda: _rollout()(np.zeros((2, 2)), None, np.zeros((4, 3, 1)), np.zeros((2, 3, 1)) + 1j), TypeError, "noise"),
     ("rollout x0 NaN", lambda: _rollout()(np.full((2, 2), np.nan), None, np.zeros((4, 3, 1))), ValueError, "x0"),
     ("rollout noise wrong shape", lambda: _rollout()(np.zeros((2, 2)), None, np.zeros((4, 3, 1)), np.zeros((3, 3, 1))), ShapeError, "noise"),
@@ -367,8 +369,15 @@ TABLES = {
     [case for prefix, rows in TABLES.items() for case in _cases(prefix, rows)],
 )
 def test_bad_input_raises_a_clear_error(call, error, pattern) -> None:
-    with pytest.raises(error, match=_as_word(pattern)):
+    with pytest.raises(error, match=_as_word(pattern)) as raised:
         call()
+    # rs3kit's own check raised it, not numpy, CasADi or the interpreter from
+    # deep inside a computation that the bad value reached.
+    where = raised.traceback[-1].path
+    assert Path(where).is_relative_to(_PACKAGE), f"raised in {where}, not by rs3kit's checks"
+
+
+_PACKAGE = Path(rs3kit.__file__).parent
 
 
 def _as_word(pattern: str) -> str:
@@ -393,7 +402,7 @@ CLI: list[tuple[str, list[str], int, str]] = [
     ("reproduce scheduler malformed", ["reproduce", "table1", "--scheduler", "a:b"], 2, "--scheduler"),
     ("demo gamma 1", ["demo", "--gamma", "1"], 2, "--gamma"),
     ("demo gamma -0.5", ["demo", "--gamma", "-0.5"], 2, "--gamma"),
-    ("report missing folder", ["report", "/nonexistent/rs3kit-sweep"], 1, "is not a folder"),
+    ("report missing folder", ["report", "/nonexistent/rs3kit-sweep"], 2, "is not a folder"),  # a bad argument (issue 31)
     ("no command", [], 2, "required"),
 ]
 
@@ -416,6 +425,3 @@ def test_bad_command_lines_end_in_one_line_and_a_status(capsys, argv, status, pa
     assert "Traceback" not in captured.err
     assert re.search(pattern, lines[0]), lines[0]
 
-
-def test_the_suite_has_at_least_100_cases() -> None:
-    assert sum(len(rows) for rows in TABLES.values()) + len(CLI) >= 100

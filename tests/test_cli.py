@@ -201,8 +201,8 @@ def test_run_takes_the_policy_settings_and_noise_model(tmp_path, capsys) -> None
 def test_report_on_a_file_or_an_empty_folder_is_one_line(tmp_path, capsys) -> None:
     file = tmp_path / "table1.json"
     file.write_text("[]")
-    assert "is not a folder" in _one_line_error(capsys, _exit_code(["report", str(file)]), 1)
-    assert "no stored results" in _one_line_error(capsys, _exit_code(["report", str(tmp_path)]), 1)
+    assert "is not a folder" in _one_line_error(capsys, _exit_code(["report", str(file)]), 2)
+    assert "no stored results" in _one_line_error(capsys, _exit_code(["report", str(tmp_path)]), 2)
     assert not (tmp_path / "done").exists()  # reading a folder creates nothing in it
 
 
@@ -214,7 +214,7 @@ def test_an_unwritable_output_folder_fails_before_any_work(tmp_path, capsys) -> 
         ["reproduce", "table1", "--out", str(blocker / "out")],
         ["reproduce", "belief", "all", "--out", str(blocker / "out")],
     ):
-        line = _one_line_error(capsys, _exit_code(argv), 1)
+        line = _one_line_error(capsys, _exit_code(argv), 2)  # a usage error: nothing ran
         assert "cannot write to the output folder" in line
 
 
@@ -251,7 +251,9 @@ def test_dask_errors_are_one_line(tmp_path, capsys, monkeypatch) -> None:
 def test_debug_shows_the_traceback_and_bugs_say_so(tmp_path, capsys, monkeypatch) -> None:
     file = tmp_path / "file"
     file.write_text("")
-    with pytest.raises(FileNotFoundError):
+    from rs3kit.cli._common import UsageError
+
+    with pytest.raises(UsageError, match="is not a folder"):
         main(["--debug", "report", str(file)])
     import rs3kit.cli as cli
 

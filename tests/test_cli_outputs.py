@@ -198,7 +198,7 @@ def test_reproduce_risk_task_writes_its_table_results_and_fans(
         "var",
         "cvar",
         "smoothness",
-        "step_time_ms",
+        "warm_step_ms",
         "cvar_ci",
     ):
         assert key in document["methods"][0]

@@ -375,3 +375,33 @@ def test_the_stepped_rollout_names_a_cost_or_model_of_the_wrong_shape() -> None:
         compile_rollout(NumpyPendulum(), ColumnCost(), 4)(x0, params, controls)
     with pytest.raises(ShapeError, match=r"FlatStep\._step returned shape \(160,\)"):
         compile_rollout(FlatStep(), COST, 4)(x0, params, controls)
+
+
+class HalfStep(NumpyPendulum):
+    """Returns only the angle: (B, 1) for (B, 2) states."""
+
+    def _step(self, x, u, p):
+        return super()._step(x, u, p)[:, :1]
+
+
+def test_step_and_check_dynamics_name_a_model_of_the_wrong_shape() -> None:
+    x = np.random.default_rng(0).normal(size=(16, 2))
+    u = np.zeros((16, 1))
+    with pytest.raises(ShapeError, match=r"^HalfStep\._step returned shape \(16, 1\) in step, "):
+        HalfStep().step(x, u)
+    with pytest.raises(ShapeError, match=r"expected \(16, 2\)$"):
+        HalfStep().step(x, u)
+    # A flat result of the right size used to be reshaped silently.
+    with pytest.raises(ShapeError, match=r"^FlatStep\._step returned shape \(32,\) in step"):
+        FlatStep().step(x, u)
+    flat = r"^FlatStep\._step returned shape \(12,\) in step, expected \(6, 2\)$"
+    with pytest.raises(ShapeError, match=flat):
+        FlatStep().step(x.reshape(2, 8, 2)[:, :3], np.zeros(1))  # leading axes (2, 3): 6 rows
+    for model in (HalfStep(), FlatStep()):
+        with pytest.raises((AssertionError, ShapeError), match=r"\._step returned shape"):
+            check_dynamics(model, rng=np.random.default_rng(0))
+    # The good model's step is unchanged: the hand-written step, row by row.
+    model = NumpyPendulum()
+    nominal = model.nominal_parameters[None, :]
+    expected = np.stack([model._step(x[i : i + 1], u[i : i + 1], nominal)[0] for i in range(16)])
+    np.testing.assert_allclose(model.step(x, u), expected, rtol=1e-15)

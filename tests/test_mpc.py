@@ -194,3 +194,23 @@ def test_plant_noise_is_not_the_controllers_exploration_noise(monkeypatch) -> No
     controller = np.random.default_rng(seen["controller"]).standard_normal(200)
     assert not np.allclose(plant, controller)
     assert abs(np.corrcoef(plant, controller)[0, 1]) < 0.3
+
+
+def test_a_policy_controller_applies_its_blocks_in_turn_and_reports_no_solve() -> None:
+    import time
+
+    from rs3kit import PolicyController
+
+    parameters = np.array([0.5, -1.0, 2.0, 0.25])
+    controller = PolicyController(OpenLoopPolicy(2, 1, 4), parameters)
+    for episode in range(2):
+        controller.reset(seed=episode)
+        for step in range(4):
+            start = time.perf_counter()
+            control, info = controller.act(np.array([np.pi, 0.0]))
+            around = time.perf_counter() - start
+            assert control.tolist() == [parameters[step]]  # block t at step t
+            assert (info.solved, info.iterations) == (False, 0)
+            assert np.isnan(info.risk)
+            assert np.isnan(info.violation_risk)
+            assert 0.0 < info.solve_time <= around

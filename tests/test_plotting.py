@@ -272,7 +272,8 @@ def test_cost_histogram_shows_the_costs_and_their_risk(tmp_path, saved, gamma) -
     }
     assert expected[f"CVaR {gamma}"] > expected[f"VaR {gamma}"] > expected["mean"]
     legend = [f"{name} = {value:.1f}" for name, value in expected.items()]
-    assert _legend(axis) == legend
+    tail = f"{(1 - gamma) * costs.size:.6g}"  # 4 of 40, 10 of 40
+    assert _legend(axis) == [*legend, f"CVaR {gamma}: the mean of\nthe worst {tail} of 40 episodes"]
     marks = _marks(axis)
     assert list(marks) == legend
     for (name, value), label in zip(expected.items(), legend, strict=True):
@@ -305,7 +306,7 @@ def test_an_infinite_cost_is_left_out_of_the_bars_but_not_out_of_the_risk(tmp_pa
     assert left[-1] + width[-1] == pytest.approx(finite.max())
     var = kolla_var(costs, 0.9)
     assert np.isfinite(var)
-    assert _legend(axis) == ["mean = inf", f"VaR 0.9 = {var:.1f}", "CVaR 0.9 = inf"]
+    assert _legend(axis)[:3] == ["mean = inf", f"VaR 0.9 = {var:.1f}", "CVaR 0.9 = inf"]
     assert _marks(axis) == {f"VaR 0.9 = {var:.1f}": pytest.approx(var, rel=1e-12)}
 
 
@@ -316,7 +317,8 @@ def test_all_infinite_statistics_are_only_named(tmp_path, saved) -> None:
     _, _, counts = _counts(axis, 2)
     assert counts.sum() == 2  # the two finite costs, in one bar
     assert np.count_nonzero(counts) == 1
-    assert _legend(axis) == ["mean = inf", "VaR 0.9 = inf", "CVaR 0.9 = inf"]
+    assert _legend(axis)[:3] == ["mean = inf", "VaR 0.9 = inf", "CVaR 0.9 = inf"]
+    assert "too few" in _legend(axis)[3]  # (1 - 0.9) 3 < 2
     assert _marks(axis) == {}
     # No density curve for identical costs: only the three empty legend entries.
     assert all(line.get_xydata().size == 0 for line in axis.get_lines())
@@ -410,23 +412,17 @@ def test_cost_histogram_of_only_diverged_episodes_says_so(tmp_path, saved) -> No
         plot_cost_histogram(np.array([np.inf, np.inf, np.inf]), tmp_path / "h.png", gamma=0.9)
     (axis,) = _only_figure(saved).get_axes()
     assert [text.get_text() for text in axis.texts] == ["no finite episode cost"]
-    assert all("inf" in text.get_text() for text in axis.get_legend().get_texts())
+    assert all("inf" in text for text in _legend(axis)[:3])
 
 
-def test_angles_are_wrapped_for_plotting_with_a_break_at_each_wrap() -> None:
-    from rs3kit.plotting import _wrapped, wrap_angle
+def test_angles_wrap_to_minus_pi_pi() -> None:
+    from rs3kit.plotting import wrap_angle
 
     np.testing.assert_allclose(
         wrap_angle([0.0, np.pi, -np.pi, 2 * np.pi, 3 * np.pi / 2, -0.1]),
         [0.0, np.pi, np.pi, 0.0, -np.pi / 2, -0.1],
         atol=1e-12,
     )
-    time = np.arange(4.0)
-    shown_time, shown = _wrapped(time, np.array([3.0, 3.2, 3.4, 6.3]))
-    # 3.2 wraps to 3.2 - 2 pi: the line breaks there instead of crossing the plot.
-    assert np.isnan(shown[1])
-    assert np.isnan(shown_time[1])
-    assert np.nanmax(np.abs(shown)) <= np.pi
 
 
 def test_success_figure_and_the_upright_test(tmp_path) -> None:

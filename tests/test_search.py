@@ -24,7 +24,7 @@ from rs3kit import (
     polyak_average,
     search_step,
 )
-from rs3kit.demo import grid_optimum, solve_static_problem
+from rs3kit.demo import solve_static_problem
 
 FULL_COV = np.array([[1.0, 0.3], [0.3, 0.5]])
 
@@ -210,10 +210,31 @@ def test_static_problem_converges_to_each_optimum_on_shared_scenarios(seed: int)
     # Same seed, same scenarios: the references are grid optima over them.
     xi = np.random.default_rng(seed).exponential(size=4000)
     assert mean.reference == pytest.approx(xi.mean(), abs=1e-3)  # closed form of the SAA
-    assert cvar.reference == grid_optimum(CVaR(0.9), xi, np.linspace(0.0, 4.0, 4001))
+    assert cvar.reference == _sorted_cvar_grid_optimum(xi, np.linspace(0.0, 4.0, 4001))
     assert abs(cvar.reference - mean.reference) > 0.5
     assert cvar.answer == pytest.approx(cvar.reference, abs=0.02)
     assert mean.answer == pytest.approx(mean.reference, abs=0.02)
+
+
+def _sorted_cvar_grid_optimum(xi: np.ndarray, grid: np.ndarray) -> float:
+    """The grid point of least empirical CVaR(0.9) of ``(u - xi)^2``: the mean of the worst 10 %.
+
+    Written with numpy's sort, not rs3kit's risk measures. The CVaR of a convex
+    loss is convex in ``u``: a coarse scan, then the fine points around its best.
+    """
+    tail = xi.shape[0] // 10  # 0.1 * 4000 = 400 worst scenarios, exactly
+
+    def cvar(points: np.ndarray) -> np.ndarray:
+        costs = np.sort((points[:, None] - xi[None, :]) ** 2, axis=1)
+        return costs[:, -tail:].mean(axis=1)
+
+    coarse = np.arange(0, grid.shape[0], 40)
+    best = coarse[np.argmin(cvar(grid[coarse]))]
+    near = np.arange(max(best - 40, 0), min(best + 41, grid.shape[0]))
+    values = cvar(grid[near])
+    # Neighbours differ by far more than rounding near the optimum: the argmin is unique.
+    assert np.sort(values)[1] - values.min() > 1e-9 * values.min()
+    return float(grid[near[np.argmin(values)]])
 
 
 def _population_cvar(u: float, gamma: float) -> float:

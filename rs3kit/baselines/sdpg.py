@@ -475,6 +475,13 @@ def cvar_of_returns(samples: Tensor, tail: int) -> Tensor:
     ------
     ValueError
         If ``tail`` is not in ``[1, K]``.
+
+    Examples
+    --------
+    >>> import torch
+    >>> samples = torch.tensor([[5.0, 1.0, 4.0, 2.0, 3.0], [0.0, -6.0, 6.0, 2.0, 2.0]])
+    >>> cvar_of_returns(samples, 2)  # (1 + 2) / 2 and (-6 + 0) / 2
+    tensor([ 1.5000, -3.0000])
     """
     if not 1 <= tail <= samples.shape[1]:
         message = f"tail must be in [1, {samples.shape[1]}], got {tail}"

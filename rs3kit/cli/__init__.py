@@ -1,9 +1,21 @@
 """The ``rs3kit`` command.
 
 Every error ends the command with one line on stderr, ``rs3kit: error: ...``,
-and a non-zero status: 2 for a usage error (bad arguments, an output folder
-that holds another run), 1 for a failure while running. ``--debug`` shows the
-traceback instead.
+and a non-zero exit status (the same in ``rs3kit --help``):
+
+- 0: done. Warnings (``rs3kit: warning: ...``, for instance records a report
+  skipped) go to stderr and do not change the status.
+- 2: the command cannot run as given, and nothing has run: a bad argument,
+  or a file or folder it names that is missing, of the wrong kind,
+  unreadable or invalid (``report`` of no folder, a broken ``--config`` or
+  ``--settings`` file), or an output folder that cannot be used (a file in
+  the way, an earlier output without ``--overwrite``).
+- 1: a failure while running: an episode failed, a lost Dask scheduler, a
+  missing optional dependency, a bug (the message says to rerun with
+  ``--debug``).
+- 130: interrupted (Ctrl-C).
+
+``--debug`` shows the traceback instead of the one line.
 
 The commands live in their own modules: :mod:`rs3kit.cli.run`,
 :mod:`rs3kit.cli.reproduce` (with ``report``), :mod:`rs3kit.cli.tune` and
@@ -24,6 +36,15 @@ from rs3kit.experiments.settings import DEFAULT_SETTINGS
 
 __all__ = ["main"]
 
+#: What each exit status of ``rs3kit`` means (also in ``rs3kit --help``).
+_EXIT_STATUS = (
+    "exit status: 0 done (warnings on stderr keep it 0); 2 the command cannot run as "
+    "given, nothing ran: a bad argument, a file or folder it names that is missing, "
+    "unreadable or invalid, or an output folder that cannot be used; 1 a failure while "
+    "running (a failed episode, a lost scheduler, a missing optional dependency, a bug); "
+    "130 interrupted. Errors are one line on stderr (--debug: the traceback)."
+)
+
 
 def _parser() -> argparse.ArgumentParser:
     """Build the argument parser.
@@ -33,7 +54,8 @@ def _parser() -> argparse.ArgumentParser:
     argparse.ArgumentParser
         The parser of the ``rs3kit`` command.
     """
-    parser = Parser(prog="rs3kit", description="Risk-sensitive stochastic search (RS3) MPC.")
+    description = "Risk-sensitive stochastic search (RS3) MPC."
+    parser = Parser(prog="rs3kit", description=description, epilog=_EXIT_STATUS)
     parser.add_argument("--version", action="version", version=f"rs3kit {__version__}")
     parser.add_argument(
         "--debug", action="store_true", help="show the traceback of an error (for bug reports)"
@@ -50,6 +72,8 @@ def _parser() -> argparse.ArgumentParser:
     )
     demo.add_argument("--seed", type=seed, default=0, help="random seed (default 0)")
     demo.add_argument("--gamma", type=level, default=0.9, help="CVaR level in [0, 1) (default 0.9)")
+    for command in commands.choices.values():
+        command.epilog = command.epilog or _EXIT_STATUS
     return parser
 
 

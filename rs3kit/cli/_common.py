@@ -16,6 +16,12 @@ from rs3kit.experiments.settings import DEFAULT_SETTINGS, PACKAGED
 #: The root of every command's default output folder.
 OUTPUT_ROOT = Path("rs3kit-output")
 
+#: What the ``warm ms`` columns of ``run`` and ``reproduce risk TASK`` measure.
+WARM_STEP_NOTE = (
+    "warm ms: the mean wall time of a controller step (its solve), each episode's "
+    "first (cold) solve and the plant left out"
+)
+
 
 class Parser(argparse.ArgumentParser):
     """An argument parser whose errors are one line (and exit code 2)."""
@@ -32,7 +38,12 @@ class Parser(argparse.ArgumentParser):
 
 
 class UsageError(Exception):
-    """A command's arguments cannot be run as given (exit status 2)."""
+    """A command cannot run as given (exit status 2).
+
+    Its arguments are wrong, or the files and folders they name are: missing,
+    of the wrong kind, unreadable, invalid, or an output folder that cannot
+    be used. Failures once the work has started exit with status 1.
+    """
 
 
 def _parse(kind: type, text: str) -> float:
@@ -104,11 +115,20 @@ def address(text: str) -> str:
 
 
 def settings_source(text: str) -> str:
-    """A packaged settings name or an existing file."""
-    if text in PACKAGED or Path(text).is_file():
+    """A packaged settings name or a file of valid settings (a bad one is a usage error)."""
+    if text in PACKAGED:
         return text
-    message = f"{text!r} is neither packaged settings ({', '.join(PACKAGED)}) nor a file"
-    raise argparse.ArgumentTypeError(message)
+    if not Path(text).is_file():
+        message = f"{text!r} is neither packaged settings ({', '.join(PACKAGED)}) nor a file"
+        raise argparse.ArgumentTypeError(message)
+    from rs3kit.experiments.settings import load_settings
+
+    try:
+        load_settings(text)
+    except (OSError, UnicodeDecodeError, ValueError) as error:
+        lines = str(error).strip().splitlines()
+        raise argparse.ArgumentTypeError(lines[0] if lines else repr(text)) from None
+    return text
 
 
 def storage(text: str) -> str:
@@ -159,8 +179,9 @@ def prepare(out: Path) -> None:
 
     Raises
     ------
-    OSError
-        If it cannot be created or written to (the message names it).
+    UsageError
+        If it cannot be created or written to (the message names it): a file
+        in the way, no permission (status 2, nothing has run yet).
     """
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -168,8 +189,11 @@ def prepare(out: Path) -> None:
             pass
     except OSError as error:
         reason = error.strerror or str(error)
+        blocker = next((p for p in (out, *out.parents) if p.exists() and not p.is_dir()), None)
+        if blocker is not None:
+            reason = f"{blocker} is a file" + ("" if blocker == out else ", not a folder")
         message = f"cannot write to the output folder {out}: {reason}"
-        raise OSError(message) from error
+        raise UsageError(message) from error
 
 
 #: The file that marks a folder as written by an rs3kit command (it holds the command).
@@ -198,10 +222,9 @@ def claim(out: Path, patterns: Iterable[str], *, what: str, overwrite: bool) -> 
     Raises
     ------
     UsageError
-        If ``out`` holds an earlier output and ``overwrite`` is false, or
-        files the command would replace that it did not write.
-    OSError
-        If the folder cannot be written to.
+        If ``out`` holds an earlier output and ``overwrite`` is false, files
+        the command would replace that it did not write, or cannot be
+        written to.
     """
     earlier = sorted({path for pattern in patterns for path in out.glob(pattern) if path.is_file()})
     marker = out / MARKER

@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING
 
 from rs3kit.cli._common import (
     OUTPUT_ROOT,
+    WARM_STEP_NOTE,
     UsageError,
     address,
     claim,
@@ -247,7 +248,7 @@ def _risk_tasks(args: argparse.Namespace) -> int:
     )
     header = (
         f"{'task':<10}{'method':<7}{'violate':>8}{'success':>8}{'mean':>9}{'VaR 0.9':>9}"
-        f"{'CVaR 0.9':>9}{'|du|':>7}{'step ms':>8}"
+        f"{'CVaR 0.9':>9}{'|du|':>7}{'warm ms':>8}"
     )
     print(header)
     for name in names:
@@ -274,7 +275,7 @@ def _risk_tasks(args: argparse.Namespace) -> int:
                 f"{name:<10}{method:<7}{summary['violation_rate']:8.1%}"
                 f"{summary['success_rate']:8.1%}{summary['mean']:9.1f}{summary['var']:9.1f}"
                 f"{summary['cvar']:9.1f}{summary['smoothness']:7.3f}"
-                f"{summary['step_time_ms']:8.1f}"
+                f"{summary['warm_step_ms']:8.1f}"
             )
         model = task.model()
         plane = [model.state_names[i] for i in task.position]
@@ -304,6 +305,7 @@ def _risk_tasks(args: argparse.Namespace) -> int:
             "methods": summaries,
         }
         (folder / "results.json").write_text(json.dumps(document, indent=2))
+    print(WARM_STEP_NOTE)
     shown = listing([f"{root / name}" for name in names], limit=2)
     print(f"wrote {shown}: results.json, fans.png, violations.png, the episodes in episodes/")
     return 0
@@ -581,6 +583,10 @@ def _with_interval(value: float, interval: tuple[float, float]) -> str:
 def report(args: argparse.Namespace) -> int:
     """Run the ``report`` command: every sweep in ``DIR`` or under it.
 
+    Records of ``done/`` that cannot be used (truncated, foreign, of another
+    version) are left out of the report; a one-line warning on stderr names
+    their count and the first files, and the status stays 0.
+
     Parameters
     ----------
     args : argparse.Namespace
@@ -593,26 +599,58 @@ def report(args: argparse.Namespace) -> int:
 
     Raises
     ------
-    FileNotFoundError
-        If ``DIR`` is no folder or holds no sweep.
+    UsageError
+        If ``DIR`` is no folder, holds no sweep, or a sweep in it holds no
+        usable record (status 2).
     """
     from rs3kit.experiments.report import write_report
 
     directory = args.directory
-    if not directory.is_dir() or (directory / "done").is_dir():
-        print(f"wrote {write_report(directory)}")
-        return 0
-    sweeps = sorted(
-        path.parent
-        for path in directory.rglob("done")
-        if path.is_dir() and any(path.glob("*.json"))
-    )
+    if not directory.is_dir():
+        kind = "a file" if directory.exists() else "missing"
+        message = (
+            f"{directory} is not a folder ({kind}; give a sweep's folder, "
+            "OUT/table1/SETTINGS-NOISE_MODEL, or a folder above sweeps)"
+        )
+        raise UsageError(message)
+    if (directory / "done").is_dir():
+        sweeps = [directory]
+    else:
+        sweeps = sorted(
+            path.parent
+            for path in directory.rglob("done")
+            if path.is_dir() and any(path.glob("*.json"))
+        )
     if not sweeps:
         message = (
             f"{directory} holds no stored results (done/*.json), in it or under it "
             "(give a sweep's folder, OUT/table1/SETTINGS-NOISE_MODEL, or a folder above one)"
         )
-        raise FileNotFoundError(message)
+        raise UsageError(message)
     for sweep in sweeps:
-        print(f"wrote {write_report(sweep)}")
+        try:
+            written = write_report(sweep)
+        except FileNotFoundError as error:  # no usable record: the input, not a failure
+            raise UsageError(str(error)) from None
+        print(f"wrote {written}")
+        _warn_unusable(sweep)
     return 0
+
+
+def _warn_unusable(sweep: Path) -> None:
+    """One line on stderr if the report left out records of ``done/`` that cannot be used."""
+    import sys
+
+    from rs3kit.experiments.sweep import ResultStore
+
+    skipped = ResultStore(sweep).unusable()  # done/ exists: nothing is created
+    if not skipped:
+        return
+    names = [path.name for path, _ in skipped]
+    shown = ", ".join(names[:3]) + (", ..." if len(names) > 3 else "")
+    first, why = skipped[0]
+    reason = why.strip().splitlines()[0] if why.strip() else "cannot be used"
+    sys.stderr.write(
+        f"rs3kit: warning: {sweep}: {plural(len(skipped), 'unusable record')} in done/ left out "
+        f"of the report ({shown}; {first.name} {reason})\n"
+    )

@@ -11,6 +11,7 @@ import numpy as np
 
 from rs3kit.cli._common import (
     OUTPUT_ROOT,
+    WARM_STEP_NOTE,
     UsageError,
     claim,
     level,
@@ -55,7 +56,10 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
             "of the episode costs. The controller comes from a settings file (the cell "
             "nearest --noise); the options below override its values. The run's "
             "configuration is written to OUT/config.toml: --config FILE repeats it bit "
-            "for bit (other options given beside it override the file's values)."
+            "for bit (other options given beside it override the file's values). A FILE "
+            "with only some keys takes the others from the settings cell its [run] settings, "
+            "[task] system, noise, noise_model and [controller] policy pick (the defaults "
+            "above where it names none), and OUT/config.toml then holds every value."
         ),
     )
     run.add_argument(
@@ -70,7 +74,8 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         type=Path,
         default=None,
         metavar="FILE",
-        help="run the configuration of an earlier run (its config.toml)",
+        help="run the configuration of an earlier run (its config.toml), or a file of "
+        "some of its keys",
     )
     run.add_argument("--noise", type=non_negative, default=None, help="control-noise std s (1)")
     run.add_argument("--episodes", type=positive_int, default=None, help="episodes (10)")
@@ -135,7 +140,8 @@ def run_config(args: argparse.Namespace) -> RunConfig:
     Raises
     ------
     UsageError
-        If ``--config`` comes with an option that picks a settings cell.
+        If ``--config`` comes with an option that picks a settings cell, the
+        file cannot be used, or the settings have no such cell.
     """
     from rs3kit.experiments.config import load_run_config, with_overrides
     from rs3kit.experiments.settings import DEFAULT_SETTINGS, load_settings
@@ -154,12 +160,15 @@ def run_config(args: argparse.Namespace) -> RunConfig:
             raise UsageError(str(error)) from error
     else:
         settings = args.settings or DEFAULT_SETTINGS
-        setup = load_settings(settings).setup(
-            args.system or "pendulum",
-            1.0 if args.noise is None else args.noise,
-            args.policy or "open_loop",
-            noise_model=args.noise_model,
-        )
+        try:
+            setup = load_settings(settings).setup(
+                args.system or "pendulum",
+                1.0 if args.noise is None else args.noise,
+                args.policy or "open_loop",
+                noise_model=args.noise_model,
+            )
+        except (KeyError, ValueError) as error:  # a settings file without this cell
+            raise UsageError(f"--settings {settings}: {error.args[0]}") from None
         config = RunConfig(setup, settings=str(settings))
     return with_overrides(
         config,
@@ -223,6 +232,7 @@ def run(args: argparse.Namespace) -> int:
     from rs3kit.experiments.config import run_config_toml
     from rs3kit.risk import CVaR
     from rs3kit.sim import ends_upright, smoothness
+    from rs3kit.sim.closed_loop import warm_step_time
 
     config = run_config(args)
     setup = config.setup
@@ -233,27 +243,33 @@ def run(args: argparse.Namespace) -> int:
     policy = setup.policy.replace("_", "-")
     print(
         f"{method_label(config)} MPC on the {setup.system}: noise s = {setup.noise:g} "
-        f"({setup.noise_model}), {plural(config.episodes, 'episode')} of {setup.steps} steps "
-        f"from seed {config.seed}, {policy} policy, settings {config.settings}"
+        f"({setup.noise_model}), {plural(config.episodes, 'episode')} of "
+        f"{plural(setup.steps, 'step')} from seed {config.seed}, {policy} policy, "
+        f"settings {config.settings}"
     )
     start = time.perf_counter()
     evaluation, trajectories = run_setup(
         setup, config.episodes, risk=risk, seed=config.seed, progress=True
     )
     wall = time.perf_counter() - start
-    steps = sum(t.solve_times.size for t in trajectories)
-    per_step_ms = 1e3 * float(sum(t.solve_times.sum() for t in trajectories) / steps)
+    warm_ms = 1e3 * warm_step_time(trajectories)  # each episode's first (cold) solve left out
+    warm_median_ms = 1e3 * warm_step_time(trajectories, np.median)
+    first_ms = 1e3 * float(np.mean([t.solve_times[0] for t in trajectories]))
     change = float(np.mean([smoothness(t) for t in trajectories]))
     angle, hold = setup.angles[0], min(10, setup.steps + 1)
     upright = sum(ends_upright(t, angle, hold=hold) for t in trajectories)
     gamma = f"{setup.gamma:g}"
     print(
         f"{'mean':>10}{'VaR ' + gamma:>10}{'CVaR ' + gamma:>10}{'upright':>9}"
-        f"{'|du|':>8}{'ms/step':>9}{'wall s':>8}"
+        f"{'|du|':>8}{'warm ms':>9}{'wall s':>8}"
     )
     print(
         f"{evaluation.mean:10.1f}{evaluation.var:10.1f}{evaluation.cvar:10.1f}"
-        f"{f'{upright}/{len(trajectories)}':>9}{change:8.2f}{per_step_ms:9.1f}{wall:8.1f}"
+        f"{f'{upright}/{len(trajectories)}':>9}{change:8.2f}{_ms(warm_ms):>9}{wall:8.1f}"
+    )
+    print(
+        f"{WARM_STEP_NOTE}; the first took {first_ms:.0f} ms, the model's time step is "
+        f"{1e3 * _time_step(setup):g} ms"
     )
     summary = {
         "system": setup.system,
@@ -273,7 +289,12 @@ def run(args: argparse.Namespace) -> int:
         "smoothness": change,
         "smoothness_means": "mean |u_t - u_(t-1)| of the planned controls (rs3kit.sim.smoothness)",
         "wall_time_s": wall,
-        "ms_per_step": per_step_ms,
+        "warm_step_ms": _number(warm_ms),
+        "warm_step_median_ms": _number(warm_median_ms),
+        "first_step_ms": first_ms,
+        "warm_step_means": "wall time of the controller's act() (its solve) at every step but "
+        "each episode's first (the cold solve); warm_step_ms the mean, warm_step_median_ms the "
+        "median, over every episode; first_step_ms the mean of the first steps",
         "settings": config.settings,
         "config": "config.toml",
     }
@@ -287,6 +308,23 @@ def run(args: argparse.Namespace) -> int:
     wrote += f" ({listing(episodes)})"
     print(wrote + (f", figures {', '.join(figures)}" if figures else ""))
     return 0
+
+
+def _ms(value: float) -> str:
+    """A time in ms for the table, ``-`` where there is none (episodes of one step)."""
+    return f"{value:.1f}" if np.isfinite(value) else "-"
+
+
+def _number(value: float) -> float | None:
+    """A finite number, or None (JSON has no NaN): an episode of one step has no warm step."""
+    return value if np.isfinite(value) else None
+
+
+def _time_step(setup: object) -> float:
+    """The model's time step in seconds."""
+    from rs3kit.experiments import make_model
+
+    return float(make_model(setup).dt)  # type: ignore[arg-type]
 
 
 def _figures(config: RunConfig, trajectories: list, costs: object, out: Path) -> list[str]:

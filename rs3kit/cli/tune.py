@@ -11,6 +11,7 @@ from typing import Any
 from rs3kit._validation import NOISE_MODELS
 from rs3kit.cli._common import (
     OUTPUT_ROOT,
+    UsageError,
     non_negative,
     positive_float,
     positive_int,
@@ -37,8 +38,9 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
             "episodes are pruning steps (median pruner), and a trial whose warm step "
             "exceeds the model's time step (one thread) is infeasible. The study lives in "
             "--storage and resumes when the command runs again. --report prints the best "
-            "trials and writes Optuna's plots; --export writes a settings file from the "
-            "best trial of every study. Needs pip install 'rs3kit[tune]'."
+            "trials and writes Optuna's plots; --export writes a settings file with, of "
+            "every study, the cheapest trial whose CVaR lies inside the best trial's 90 % "
+            "bootstrap interval (the shipping rule). Needs pip install 'rs3kit[tune]'."
         ),
     )
     tune.add_argument("system", nargs="?", choices=("pendulum", "cartpole"), default=None)
@@ -131,18 +133,27 @@ def tune(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     from rs3kit.experiments import tune as run_study
 
     studies = None if args.study is None else [args.study]
+    if args.export is not None and not args.export.parent.is_dir():
+        parser.error(f"--export: the folder {args.export.parent} does not exist")
     if args.report:
-        print(tuning_report(args.storage, args.out, studies=studies))
+        try:
+            text = tuning_report(args.storage, args.out, studies=studies)
+        except ValueError as error:  # no such study in the storage: the input
+            raise UsageError(str(error)) from None
+        print(text)
         print(f"wrote the plots to {args.out}")
         return 0
     noise_model = args.noise_model or load_settings(DEFAULT_SETTINGS).noise_model
     if args.export is not None:
-        settings = export_settings(
-            args.storage,
-            noise_model=noise_model,
-            studies=studies,
-            fallback=load_settings("hand"),
-        )
+        try:
+            settings = export_settings(
+                args.storage,
+                noise_model=noise_model,
+                studies=studies,
+                fallback=load_settings("hand"),
+            )
+        except ValueError as error:  # no (feasible) study in the storage: the input
+            raise UsageError(str(error)) from None
         args.export.write_text(settings_toml(settings))
         tuned = sum("not_tuned" not in cell.provenance for cell in settings.cells)
         print(f"wrote {args.export}: {tuned} tuned cells, {len(settings.cells) - tuned} from hand")
@@ -181,7 +192,12 @@ def tune(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     if args.start_from is not None:
         import optuna
 
-        start = best_cell(optuna.load_study(study_name=args.start_from, storage=args.storage))
+        try:
+            earlier = optuna.load_study(study_name=args.start_from, storage=args.storage)
+        except KeyError:
+            message = f"--start-from: {args.storage} holds no study named {args.start_from!r}"
+            raise UsageError(message) from None
+        start = best_cell(earlier)
     result = run_study(
         study,
         args.trials,

@@ -89,7 +89,7 @@ def numpy_rollout(
     terminal: Program,
     x0: FloatArray,
     params: FloatArray,
-    controls: FloatArray,
+    blocks: FloatArray,
     noise: FloatArray,
     *,
     shared_noise: bool,
@@ -105,7 +105,7 @@ def numpy_rollout(
         Initial states.
     params : ndarray of shape (M, n_params)
         Parameters per scenario.
-    controls : ndarray of shape (N, T, block)
+    blocks : ndarray of shape (N, T, block)
         The policy's parameters per candidate and step (planned controls for
         an open-loop policy).
     noise : ndarray of shape (M, T, nu) or (N, M, T, nu)
@@ -128,7 +128,7 @@ def numpy_rollout(
         The worst value of each constraint over the states reached
         (``+inf`` where the trajectory diverged).
     """
-    n, horizon, _ = controls.shape
+    n, horizon, _ = blocks.shape
     nu = noise.shape[-1]
     m, nx = x0.shape
     size = n * m
@@ -143,7 +143,7 @@ def numpy_rollout(
     if states is not None:
         states[:, 0] = x
     for t in range(horizon):
-        v = np.repeat(controls[:, t], m, axis=0)
+        v = np.repeat(blocks[:, t], m, axis=0)
         w = np.tile(noise[:, t], (n, 1)) if shared_noise else noise[:, :, t].reshape(size, nu)
         (x, running, u, limits), values = evaluate(stage, [x, v, w, p], hoisted)
         if hoisted is None:

@@ -206,24 +206,22 @@ class BatchedRollout(ABC):
     noise_model: str
 
     def _inputs(
-        self, x0: ArrayLike, params: ArrayLike | None, controls: ArrayLike, noise: ArrayLike | None
+        self, x0: ArrayLike, params: ArrayLike | None, blocks: ArrayLike, noise: ArrayLike | None
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray | None]:
         """Validate and lay out the inputs as C-contiguous float64 arrays."""
-        controls_array = as_array(
-            controls, "controls", ndim=3, shape=(None, self.horizon, self.block)
-        )
-        check_finite(controls_array, "controls")
+        blocks_array = as_array(blocks, "blocks", ndim=3, shape=(None, self.horizon, self.block))
+        check_finite(blocks_array, "blocks")
         x0_array, params_array, noise_array = scenario_inputs(
-            self.dynamics, self.horizon, controls_array.shape[0], x0, params, noise
+            self.dynamics, self.horizon, blocks_array.shape[0], x0, params, noise
         )
-        return x0_array, params_array, np.ascontiguousarray(controls_array), noise_array
+        return x0_array, params_array, np.ascontiguousarray(blocks_array), noise_array
 
     @abstractmethod
     def _run(
         self,
         x0: ArrayLike,
         params: ArrayLike | None,
-        controls: ArrayLike,
+        blocks: ArrayLike,
         noise: ArrayLike | None,
         *,
         record: bool,
@@ -238,7 +236,7 @@ class BatchedRollout(ABC):
         self,
         x0: ArrayLike,
         params: ArrayLike | None,
-        controls: ArrayLike,
+        blocks: ArrayLike,
         noise: ArrayLike | None = None,
     ) -> FloatArray:
         """Trajectory costs of every candidate in every scenario.
@@ -249,7 +247,7 @@ class BatchedRollout(ABC):
             Initial state of each scenario.
         params : array_like of shape (M, n_params) or None
             Model parameters of each scenario (``None``: nominal).
-        controls : array_like of shape (N, T, block_size)
+        blocks : array_like of shape (N, T, block_size)
             Each candidate's policy parameters laid out by
             :meth:`Policy.blocks <rs3kit.policies.Policy.blocks>`; open loop
             (no policy), the planned controls ``(N, T, nu)``.
@@ -271,7 +269,7 @@ class BatchedRollout(ABC):
         ValueError
             If an input holds NaN or inf.
         """
-        return self._run(x0, params, controls, noise, record=False)[0]
+        return self._run(x0, params, blocks, noise, record=False)[0]
 
     @property
     def n_constraints(self) -> int:
@@ -282,7 +280,7 @@ class BatchedRollout(ABC):
         self,
         x0: ArrayLike,
         params: ArrayLike | None,
-        controls: ArrayLike,
+        blocks: ArrayLike,
         noise: ArrayLike | None = None,
     ) -> tuple[FloatArray, FloatArray]:
         r"""Trajectory costs and the worst value of each constraint along each trajectory.
@@ -293,7 +291,7 @@ class BatchedRollout(ABC):
             Initial state of each scenario.
         params : array_like of shape (M, n_params) or None
             Model parameters of each scenario (``None``: nominal).
-        controls : array_like of shape (N, T, block_size)
+        blocks : array_like of shape (N, T, block_size)
             Each candidate's policy parameters (see :meth:`__call__`).
         noise : array_like of shape (M, T, nu) or (N, M, T, nu), optional
             Additive control noise (see :meth:`__call__`).
@@ -307,14 +305,14 @@ class BatchedRollout(ABC):
             constraints (positive: violated somewhere); ``+inf`` where the
             trajectory diverged.
         """
-        costs, _, _, violations = self._run(x0, params, controls, noise, record=False)
+        costs, _, _, violations = self._run(x0, params, blocks, noise, record=False)
         return costs, violations
 
     def trajectories(
         self,
         x0: ArrayLike,
         params: ArrayLike | None,
-        controls: ArrayLike,
+        blocks: ArrayLike,
         noise: ArrayLike | None = None,
     ) -> RolloutResult:
         """Costs, states and applied controls of every rollout.
@@ -325,7 +323,7 @@ class BatchedRollout(ABC):
             Initial state of each scenario.
         params : array_like of shape (M, n_params) or None
             Model parameters of each scenario (``None``: nominal).
-        controls : array_like of shape (N, T, block_size)
+        blocks : array_like of shape (N, T, block_size)
             Each candidate's policy parameters (see :meth:`__call__`).
         noise : array_like of shape (M, T, nu) or (N, M, T, nu), optional
             Additive control noise (see :meth:`__call__`).
@@ -337,7 +335,7 @@ class BatchedRollout(ABC):
             controls ``(N, M, T, nu)`` and the constraints' worst values
             ``(N, M, n_constraints)``.
         """
-        costs, states, applied, violations = self._run(x0, params, controls, noise, record=True)
+        costs, states, applied, violations = self._run(x0, params, blocks, noise, record=True)
         if states is None or applied is None:
             message = "the backend did not record the trajectories"
             raise RuntimeError(message)
@@ -431,14 +429,14 @@ class CompiledRollout(BatchedRollout):
         self,
         x0: ArrayLike,
         params: ArrayLike | None,
-        controls: ArrayLike,
+        blocks: ArrayLike,
         noise: ArrayLike | None,
         *,
         record: bool,
     ) -> tuple[FloatArray, FloatArray | None, FloatArray | None, FloatArray]:
         """Run the backend; return costs, states and controls (when recording), violations."""
-        x0_c, params_c, controls_c, noise_c = self._inputs(x0, params, controls, noise)
-        n, horizon, _ = controls_c.shape
+        x0_c, params_c, blocks_c, noise_c = self._inputs(x0, params, blocks, noise)
+        n, horizon, _ = blocks_c.shape
         nu = self.dynamics.nu
         m, nx = x0_c.shape
         shared = noise_c is None or noise_c.ndim == 3
@@ -455,7 +453,7 @@ class CompiledRollout(BatchedRollout):
                 self._terminal,
                 x0_c,
                 params_c,
-                controls_c,
+                blocks_c,
                 noise_c,
                 shared_noise=shared,
                 record=record,
@@ -468,7 +466,7 @@ class CompiledRollout(BatchedRollout):
                 "below 2**31 (split the batch or use float64)"
             )
             raise ValueError(message)
-        arrays = (x0_c, params_c, controls_c, noise_c)
+        arrays = (x0_c, params_c, blocks_c, noise_c)
         inputs = [np.ascontiguousarray(a, dtype=real) for a in arrays]
         costs = np.empty((n, m), dtype=real)
         states = np.empty((n, m, horizon + 1, nx), dtype=real) if record else None

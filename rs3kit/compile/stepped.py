@@ -83,18 +83,18 @@ class SteppedRollout(BatchedRollout):
         self._advance: StepFunction = dynamics._step if step is None else step.apply
 
     def _inputs(
-        self, x0: ArrayLike, params: ArrayLike | None, controls: ArrayLike, noise: ArrayLike | None
+        self, x0: ArrayLike, params: ArrayLike | None, blocks: ArrayLike, noise: ArrayLike | None
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray | None]:
         """Validate the inputs, without copying broadcast policy parameters."""
-        array = real_array(controls, "controls")
+        array = real_array(blocks, "blocks")
         if array.ndim != 3 or array.shape[1:] != (self.horizon, self.block):
             message = (
-                f"controls must have shape (N, {self.horizon}, {self.block}), got {array.shape}"
+                f"blocks must have shape (N, {self.horizon}, {self.block}), got {array.shape}"
             )
             raise ShapeError(message)
         # A policy that is not time-indexed passes one block broadcast over
         # the steps (stride 0): check that block once, and keep the view.
-        check_finite(array[:, :1] if array.strides[1] == 0 else array, "controls")
+        check_finite(array[:, :1] if array.strides[1] == 0 else array, "blocks")
         x0_c, params_c, noise_c = scenario_inputs(
             self.dynamics, self.horizon, array.shape[0], x0, params, noise
         )
@@ -104,15 +104,15 @@ class SteppedRollout(BatchedRollout):
         self,
         x0: ArrayLike,
         params: ArrayLike | None,
-        controls: ArrayLike,
+        blocks: ArrayLike,
         noise: ArrayLike | None,
         *,
         record: bool,
     ) -> tuple[FloatArray, FloatArray | None, FloatArray | None, FloatArray]:
         """Step the policy, the noise, the clip, the cost and the model through the horizon."""
-        x0_c, params_c, controls_c, noise_c = self._inputs(x0, params, controls, noise)
+        x0_c, params_c, blocks_c, noise_c = self._inputs(x0, params, blocks, noise)
         d, policy = self.dynamics, self.policy
-        n, horizon = controls_c.shape[:2]
+        n, horizon = blocks_c.shape[:2]
         m = x0_c.shape[0]
         rows = n * m
         x = np.repeat(x0_c[None], n, axis=0)  # (N, M, nx)
@@ -130,7 +130,7 @@ class SteppedRollout(BatchedRollout):
             states[:, :, 0] = x
         with np.errstate(all="ignore"):
             for t in range(horizon):
-                law = policy.act_batch(x, controls_c[:, t])
+                law = policy.act_batch(x, blocks_c[:, t])
                 planned = self._checked(law, (n, m, d.nu), policy, "act_batch")
                 if noise_c is None:
                     applied = np.clip(planned, lower, upper)

@@ -386,7 +386,7 @@ def torch_rollout(
     terminal: TorchProgram,
     x0: Tensor,
     params: Tensor,
-    controls: Tensor,
+    blocks: Tensor,
     noise: Tensor | None,
     *,
     policy: Policy | None = None,
@@ -406,7 +406,7 @@ def torch_rollout(
         Initial states.
     params : torch.Tensor of shape (M, n_params)
         Parameters per scenario.
-    controls : torch.Tensor of shape (N, T, block)
+    blocks : torch.Tensor of shape (N, T, block)
         The policy's parameters per candidate and step (the planned controls
         of an open-loop plan).
     noise : torch.Tensor of shape (M, T, nu) or (N, M, T, nu), or None
@@ -436,7 +436,7 @@ def torch_rollout(
     dtype, device = x0.dtype, x0.device
     prelude, body = stage.functions(dtype, device, compiled=compiled)
     final_cost = terminal.functions(dtype, device)[1]
-    n, horizon, _ = controls.shape
+    n, horizon, _ = blocks.shape
     m = x0.shape[0]
     nx, _, nu, n_c = stage.output_sizes
     x = _entries(x0[None])  # (1, M) each
@@ -455,9 +455,9 @@ def torch_rollout(
     applied_all: list[Tensor] = []
     for t in range(horizon):
         if policy is None:
-            v = _entries(controls[:, t, None])  # (N, 1) each
+            v = _entries(blocks[:, t, None])  # (N, 1) each
         else:
-            planned = policy.act_tensor(_stacked(x, (n, m)), controls[:, t])
+            planned = policy.act_tensor(_stacked(x, (n, m)), blocks[:, t])
             if tuple(planned.shape) != (n, m, nu):
                 message = (
                     f"{type(policy).__name__}.act_tensor returned shape {tuple(planned.shape)}, "
@@ -510,12 +510,12 @@ class _GraphedRollout:
         terminal: TorchProgram,
         x0: Tensor,
         params: Tensor,
-        controls: Tensor,
+        blocks: Tensor,
         noise: Tensor | None,
         **options: Any,
     ) -> tuple[Tensor | None, ...]:
         torch = import_torch()
-        inputs = [x0, params, controls] + ([] if noise is None else [noise])
+        inputs = [x0, params, blocks] + ([] if noise is None else [noise])
         key = (tuple(tuple(t.shape) for t in inputs), tuple(sorted(options.items())))
         with torch.cuda.device(x0.device):
             entry = self._graphs.get(key)
@@ -690,7 +690,7 @@ class TorchRollout(BatchedRollout):
         self,
         x0: Tensor,
         params: Tensor,
-        controls: Tensor,
+        blocks: Tensor,
         noise: Tensor | None,
         *,
         record: bool = False,
@@ -703,7 +703,7 @@ class TorchRollout(BatchedRollout):
             Initial states.
         params : torch.Tensor of shape (M, n_params)
             Parameters.
-        controls : torch.Tensor of shape (N, T, block)
+        blocks : torch.Tensor of shape (N, T, block)
             The policy's parameters per step.
         noise : torch.Tensor of shape (M, T, nu) or (N, M, T, nu), or None
             Additive control noise.
@@ -729,7 +729,7 @@ class TorchRollout(BatchedRollout):
                 self._terminal,
                 x0,
                 params,
-                controls,
+                blocks,
                 noise,
                 policy=law,
                 record=record,
@@ -740,16 +740,16 @@ class TorchRollout(BatchedRollout):
         self,
         x0: ArrayLike,
         params: ArrayLike | None,
-        controls: ArrayLike,
+        blocks: ArrayLike,
         noise: ArrayLike | None,
         *,
         record: bool,
     ) -> tuple[FloatArray, FloatArray | None, FloatArray | None, FloatArray]:
         """Move the validated inputs to the device, roll out, bring the results back."""
-        arrays = self._inputs(x0, params, controls, noise)
-        x0_t, params_t, controls_t = (self.tensor(a) for a in arrays[:3])
+        arrays = self._inputs(x0, params, blocks, noise)
+        x0_t, params_t, blocks_t = (self.tensor(a) for a in arrays[:3])
         noise_t = None if arrays[3] is None else self.tensor(arrays[3])
-        outputs = self.run(x0_t, params_t, controls_t, noise_t, record=record)
+        outputs = self.run(x0_t, params_t, blocks_t, noise_t, record=record)
         costs, violations, states, applied = (
             None if t is None else t.to("cpu", dtype=_float64()).numpy() for t in outputs
         )

@@ -7,7 +7,7 @@ from abc import ABC, abstractmethod
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rs3kit._validation import real_array
+from rs3kit._validation import real_array, returned_array
 from rs3kit.exceptions import ShapeError
 
 __all__ = ["Cost"]
@@ -111,14 +111,8 @@ class Cost(ABC):
             If the leading axes differ or the cost returns the wrong shape.
         """
         states, controls, lead = self._pair(x, u)
-        values = np.asarray(self._constraints(states, controls), dtype=np.float64)
         expected = (states.shape[0], self.n_constraints)
-        if values.shape != expected:
-            message = (
-                f"{type(self).__name__}._constraints returned shape {values.shape}, "
-                f"expected {expected}"
-            )
-            raise ShapeError(message)
+        values = returned_array(self._constraints(states, controls), expected, self, "_constraints")
         return values.reshape(*lead, self.n_constraints)
 
     def running(self, x: ArrayLike, u: ArrayLike) -> FloatArray:
@@ -171,10 +165,4 @@ class Cost(ABC):
 
     def _checked(self, values: ArrayLike, size: int, name: str) -> FloatArray:
         """``values`` as float64 ``(size,)``, or a :class:`ShapeError` naming the method."""
-        array = np.asarray(values, dtype=np.float64)
-        if array.shape != (size,):
-            message = (
-                f"{type(self).__name__}.{name} returned shape {array.shape}, expected ({size},)"
-            )
-            raise ShapeError(message)
-        return array
+        return returned_array(values, (size,), self, name)

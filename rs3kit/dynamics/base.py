@@ -8,7 +8,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rs3kit._validation import as_array, check_finite, check_real, real_array
+from rs3kit._validation import as_array, check_finite, check_real, real_array, returned_array
 from rs3kit.exceptions import ShapeError
 
 __all__ = ["Dynamics"]
@@ -235,7 +235,8 @@ class Dynamics(ABC):
         ------
         ShapeError
             If a last axis has the wrong size or the leading axes do not
-            broadcast.
+            broadcast, or :meth:`_step` returns another shape than
+            ``(B, nx)`` (the message names both).
         ValueError
             If an input holds NaN or inf.
         """
@@ -261,7 +262,8 @@ class Dynamics(ABC):
         if clip:
             u_flat = np.clip(u_flat, self.control_lower, self.control_upper)
         result = self._step(flat(x_array, self.nx), u_flat, flat(p_array, self.n_params))
-        return np.asarray(result, dtype=np.float64).reshape(*lead, self.nx)
+        checked = returned_array(result, (size, self.nx), self, "_step", " in step")
+        return checked.reshape(*lead, self.nx)
 
     @staticmethod
     def _last_axis(value: ArrayLike, name: str, width: int) -> FloatArray:

@@ -1,4 +1,4 @@
-"""Run configurations as TOML files: what ``rs3kit run`` did, to edit and run again.
+r"""Run configurations as TOML files: what ``rs3kit run`` did, to edit and run again.
 
 Every ``rs3kit run`` writes ``config.toml`` beside its ``summary.json``: the
 task (system, noise and its model, episode length, start, cost weights), the
@@ -6,16 +6,27 @@ episodes and seeds, the risk measure and every controller and sampling
 setting. ``rs3kit run --config FILE`` reads it back and repeats the run bit
 for bit; options given beside ``--config`` override the file's values.
 
+A file may hold only some of the keys (written by hand): the others come
+from the settings cell that its values pick, as ``rs3kit run`` without
+``--config`` would pick it (see :func:`read_run_config`). Such a file follows
+the packaged settings of the installed rs3kit; the ``config.toml`` of its run
+holds every value, and repeats that run bit for bit.
+
 Examples
 --------
 >>> from rs3kit.experiments import load_settings
 >>> config = RunConfig(load_settings("hand").setup("pendulum", 1.0), episodes=3)
 >>> read_run_config(run_config_toml(config)) == config
 True
+>>> partial = read_run_config('[run]\nepisodes = 3\n[task]\nsystem = "cartpole"\nnoise = 2.0')
+>>> partial == RunConfig(load_settings("tuned").setup("cartpole", 2.0), episodes=3)
+True
 """
 
 from __future__ import annotations
 
+import json
+import re
 import tomllib
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
@@ -25,6 +36,7 @@ from rs3kit import __version__
 from rs3kit._toml import toml_text
 from rs3kit._validation import check_positive_int
 from rs3kit.experiments.comparison import RISKS, ComparisonSetup
+from rs3kit.experiments.settings import DEFAULT_SETTINGS
 from rs3kit.mpc import RS3Config
 from rs3kit.search import ConstantSchedule, PowerSchedule, StepSchedule
 
@@ -181,35 +193,76 @@ def run_config_toml(config: RunConfig) -> str:
     return toml_text(document, header=header)
 
 
-def _table(
-    data: dict[str, Any],
-    name: str,
-    keys: tuple[str, ...],
-    origin: str,
-    defaulted: tuple[str, ...] = (),
-) -> dict[str, Any]:
-    table = data.get(name)
+def _table(data: dict[str, Any], name: str, keys: tuple[str, ...], origin: str) -> dict[str, Any]:
+    """A table of the file (empty where it has none), refused if it has keys of no meaning."""
+    table = data.get(name, {})
     if not isinstance(table, dict):
-        message = f"{origin}: needs a [{name}] table"
+        message = f"{origin}: {name} must be a [{name}] table, got {_shown(table)}"
         raise ValueError(message)
     unknown = set(table) - set(keys)
     if unknown:
         message = f"{origin}: [{name}] has unknown keys {sorted(unknown)} (known: {list(keys)})"
         raise ValueError(message)
-    missing = [key for key in keys if key not in table and key not in (*_OPTIONAL, *defaulted)]
-    if missing:
-        message = f"{origin}: [{name}] lacks {missing}"
-        raise ValueError(message)
     return table
+
+
+# The keys every configuration file has held since the format began: a file
+# with all of them (and the step size) is complete, read as it stands.
+_RUN_KEYS = ("episodes", "seed", "risk", "settings")
+_FIRST_SEARCH_KEYS = (
+    "n_samples",
+    "n_scenarios",
+    "n_iterations",
+    "steps_per_solve",
+    "common_random_numbers",
+    "include_mean",
+    "kernel_sampling",
+    "seed",
+)
+
+
+def _shown(value: object) -> str:
+    """A value as the file writes it (``1.5``, ``"median"``, ``[1.0]``)."""
+    return json.dumps(value, default=str)
+
+
+def _named(error: Exception, given: list[tuple[str, str, object]], origin: str) -> ValueError:
+    """The error of a value, naming the table, key and value it is about.
+
+    ``given`` holds the ``(table, key, value)`` of the file that the failed
+    step used; those its message names (as a word) are quoted; with only one
+    candidate, that one.
+    """
+    text = str(error.args[0]) if isinstance(error, KeyError) and error.args else str(error)
+    hits = [
+        (table, key, value)
+        for table, key, value in given
+        if re.search(rf"(?<![\w.]){re.escape(key)}(?!\w)", text)
+    ]
+    if not hits and len(given) == 1:
+        hits = given
+    where = "; ".join(f"[{table}] {key} = {_shown(value)}" for table, key, value in hits)
+    return ValueError(f"{origin}: {where}: {text}" if where else f"{origin}: {text}")
 
 
 def read_run_config(text: str, *, origin: str = "the run configuration") -> RunConfig:
     """Parse the TOML text of a run configuration.
 
+    A complete file (the one :func:`run_config_toml` writes) is read as it
+    stands: ``first_iterations`` or ``polyak_from`` left out mean ``None``,
+    and :class:`~rs3kit.mpc.RS3Config` fields newer than the file take their
+    defaults (which reproduce what that run did). A partial file (any other
+    key left out) starts from the settings cell its values pick, as
+    ``rs3kit run`` without ``--config`` does: ``[run] settings`` (default
+    ``"tuned"``), ``[task] system`` (``"pendulum"``), ``noise`` (1.0),
+    ``noise_model`` (the settings') and ``[controller] policy``
+    (``"open_loop"``); the file's values replace the cell's, and
+    ``[run]`` keys left out take :class:`RunConfig`'s defaults.
+
     Parameters
     ----------
     text : str
-        The text (as :func:`run_config_toml` writes it).
+        The text (as :func:`run_config_toml` writes it, or some of its keys).
     origin : str, optional
         Named in error messages (the file's path).
 
@@ -221,8 +274,9 @@ def read_run_config(text: str, *, origin: str = "the run configuration") -> RunC
     Raises
     ------
     ValueError
-        If the text is not TOML, a table or key is missing or unknown, or a
-        value is out of range; the message names the table and the key.
+        If the text is not TOML, a table or key is unknown, a value is out
+        of range (the message names the table, the key and the value), or a
+        partial file's settings cell cannot be found.
     """
     try:
         data = tomllib.loads(text)
@@ -233,39 +287,84 @@ def read_run_config(text: str, *, origin: str = "the run configuration") -> RunC
     if unknown:
         message = f"{origin}: unknown tables {sorted(unknown)} (known: run, task, controller)"
         raise ValueError(message)
-    run = _table(data, "run", ("episodes", "seed", "risk", "settings"), origin)
+    run = _table(data, "run", _RUN_KEYS, origin)
     task = _table(data, "task", _TASK_KEYS, origin)
-    # Settings added to RS3Config after a file was written take their
-    # defaults, which reproduce what that run did.
-    controller = dict(
-        _table(
-            data,
-            "controller",
-            (*_POLICY_KEYS, *_SEARCH_KEYS, "step_size"),
-            origin,
-            defaulted=_SEARCH_KEYS,
-        )
-    )
-    step = controller.pop("step_size")
-    if not isinstance(step, dict):
-        message = f"{origin}: step_size must be a [controller.step_size] table"
+    controller = _table(data, "controller", (*_POLICY_KEYS, *_SEARCH_KEYS, "step_size"), origin)
+    step = controller.get("step_size")
+    if step is not None and not isinstance(step, dict):
+        message = f"{origin}: step_size must be a [controller.step_size] table, got {_shown(step)}"
         raise ValueError(message)
+    required = {
+        "run": _RUN_KEYS,
+        "task": _TASK_KEYS,
+        "controller": (*_POLICY_KEYS, *_FIRST_SEARCH_KEYS, "step_size"),
+    }
+    tables = {"run": run, "task": task, "controller": controller}
+    complete = all(key in tables[name] for name, keys in required.items() for key in keys)
+    base = None if complete else _cell(run, task, controller, origin)
+    search_given = [("controller", k, v) for k, v in controller.items() if k in _SEARCH_KEYS]
+    search_values = {key: value for _, key, value in search_given}
     try:
-        search = RS3Config(
-            step_size=_schedule(step, origin),
-            first_iterations=controller.pop("first_iterations", None),
-            polyak_from=controller.pop("polyak_from", None),
-            **{key: controller.pop(key) for key in _SEARCH_KEYS if key in controller},
-        )
-        setup = ComparisonSetup(
-            **{key: tuple(v) if isinstance(v, list) else v for key, v in task.items()},
-            controller=search,
-            **controller,
-        )
-        return RunConfig(setup, **run)
+        if base is None:
+            search = RS3Config(
+                step_size=_schedule(step or {}, origin),
+                **dict.fromkeys(_OPTIONAL) | search_values,
+            )
+        else:
+            schedule = base.controller.step_size
+            if step is not None:
+                table = _schedule_table(schedule)
+                if step.get("schedule", table["schedule"]) != table["schedule"]:
+                    table = {}  # another kind of schedule: only the file's values
+                schedule = _schedule(table | step, origin)
+            search = replace(base.controller, step_size=schedule, **search_values)
     except (TypeError, ValueError) as error:
-        message = f"{origin}: {error}"
-        raise ValueError(message) from error
+        if str(error).startswith(origin):  # the step size's own message
+            raise
+        raise _named(error, search_given, origin) from error
+    setup_given = [("task", k, v) for k, v in task.items()]
+    setup_given += [("controller", k, v) for k, v in controller.items() if k in _POLICY_KEYS]
+    values = {key: tuple(v) if isinstance(v, list) else v for _, key, v in setup_given}
+    try:
+        if base is None:
+            setup = ComparisonSetup(**values, controller=search)
+        else:
+            setup = replace(base, **values, controller=search)
+    except (TypeError, ValueError) as error:
+        raise _named(error, setup_given, origin) from error
+    run_given = [("run", k, v) for k, v in run.items()]
+    try:
+        return RunConfig(setup, **{"settings": DEFAULT_SETTINGS} | dict(run))
+    except (TypeError, ValueError) as error:
+        raise _named(error, run_given, origin) from error
+
+
+def _cell(
+    run: dict[str, Any], task: dict[str, Any], controller: dict[str, Any], origin: str
+) -> ComparisonSetup:
+    """The settings cell a partial file's values pick (what fills the keys it leaves out)."""
+    from rs3kit.experiments.settings import load_settings
+
+    settings = run.get("settings", DEFAULT_SETTINGS)
+    given = [("run", "settings", settings)] if "settings" in run else []
+    try:
+        if not isinstance(settings, str):
+            message = f"settings must be a string (a name or a path), got {_shown(settings)}"
+            raise TypeError(message)
+        loaded = load_settings(settings)
+    except (TypeError, ValueError) as error:
+        raise _named(error, given, origin) from error
+    picks = [("task", k, task[k]) for k in ("system", "noise", "noise_model") if k in task]
+    picks += [("controller", "policy", controller["policy"])] if "policy" in controller else []
+    try:
+        return loaded.setup(
+            task.get("system", "pendulum"),
+            task.get("noise", 1.0),
+            controller.get("policy", "open_loop"),
+            noise_model=task.get("noise_model"),
+        )
+    except (KeyError, TypeError, ValueError) as error:
+        raise _named(error, picks, origin) from error
 
 
 def load_run_config(path: str | Path) -> RunConfig:

@@ -10,6 +10,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, replace
 from typing import Any
@@ -97,7 +98,10 @@ def pendulum_network(hidden: int = 16, *, seed: int = 0) -> Any:
     hidden : int, default 16
         Hidden units (one tanh layer).
     seed : int, default 0
-        Seeds torch's initialisation of the weights.
+        Seeds a local ``torch.Generator`` that draws the initial weights
+        (torch's default initialisation of ``torch.nn.Linear``, the same
+        weights as ``torch.manual_seed(seed)`` before building the layers);
+        no global random state, CPU or GPU, is read or changed.
 
     Returns
     -------
@@ -112,12 +116,22 @@ def pendulum_network(hidden: int = 16, *, seed: int = 0) -> Any:
     from rs3kit.policies.neural import _torch
 
     torch = _torch()
+    generator = torch.Generator().manual_seed(int(seed))
+
+    def layer(inputs: int, outputs: int) -> Any:
+        """``torch.nn.Linear(inputs, outputs)`` initialised as torch does, from ``generator``."""
+        linear = torch.nn.utils.skip_init(torch.nn.Linear, inputs, outputs)  # draws nothing
+        bound = 1.0 / math.sqrt(inputs)  # kaiming_uniform_(a=sqrt(5)) is U(-bound, bound)
+        with torch.no_grad():
+            torch.nn.init.kaiming_uniform_(linear.weight, a=math.sqrt(5), generator=generator)
+            torch.nn.init.uniform_(linear.bias, -bound, bound, generator=generator)
+        return linear
 
     class SwingUp(torch.nn.Module):
         def __init__(self) -> None:
             super().__init__()
-            self.hidden = torch.nn.Linear(3, hidden)
-            self.out = torch.nn.Linear(hidden, 1)
+            self.hidden = layer(3, hidden)
+            self.out = layer(hidden, 1)
 
         def forward(self, x: Any) -> Any:
             features = torch.stack(
@@ -125,12 +139,7 @@ def pendulum_network(hidden: int = 16, *, seed: int = 0) -> Any:
             )
             return 10.0 * torch.tanh(self.out(torch.tanh(self.hidden(features))))
 
-    generator_state = torch.random.get_rng_state()
-    torch.manual_seed(seed)
-    try:
-        return SwingUp().double()
-    finally:
-        torch.random.set_rng_state(generator_state)
+    return SwingUp().double()
 
 
 @dataclass(frozen=True)

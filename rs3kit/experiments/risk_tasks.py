@@ -28,7 +28,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -46,6 +45,7 @@ from rs3kit.scenarios import ParameterScenarios
 from rs3kit.search import ConstantSchedule
 from rs3kit.shape import Elite, Exponential
 from rs3kit.sim import episode_streams, simulate, smoothness
+from rs3kit.sim.closed_loop import warm_step_time
 from rs3kit.systems import CartPole, PlanarQuadrotor, Unicycle
 
 __all__ = [
@@ -442,7 +442,12 @@ class RiskTaskResult:
     smoothness : ndarray of shape (E,)
         Mean ``|u_t - u_(t-1)|`` of the planned controls.
     step_time : ndarray of shape (E,)
-        Mean wall time of a control step (a solve) in each episode, seconds.
+        The mean warm step of each episode, seconds: the wall time of the
+        controller's ``act`` (its solve) at every step but the episode's
+        first (the cold solve, with ``first_iterations``), as
+        ``rs3kit run`` reports it (:func:`rs3kit.sim.warm_step_time`);
+        the plant, the cost and the first solve are left out. NaN for an
+        episode of one step.
     seeds : ndarray of shape (E,)
         The episode seeds.
     states : ndarray of shape (E, K + 1, nx), optional
@@ -540,7 +545,6 @@ def run_risk_task(
     costs, violated, succeeded, smooth, times, paths = [], [], [], [], [], []
     for s in seeds:
         plant_rng, controller_seed = episode_streams(int(s))
-        start = time.perf_counter()
         trajectory = simulate(
             controller.dynamics,
             controller,
@@ -552,7 +556,7 @@ def run_risk_task(
             params=plant_parameters(task, int(s)),
             seed=controller_seed,
         )
-        times.append((time.perf_counter() - start) / task.steps)
+        times.append(warm_step_time(trajectory))
         costs.append(trajectory.total_cost)
         violated.append(cost.violated(trajectory.states))  # type: ignore[attr-defined]
         succeeded.append(task.succeeded(trajectory.states[-1]))
@@ -663,7 +667,8 @@ def summarise_risk_result(result: RiskTaskResult, *, gamma: float = 0.9) -> dict
     -------
     dict
         ``episodes``, ``violation_rate``, ``success_rate``, ``mean``, ``var``,
-        ``cvar``, ``smoothness``, ``step_time_ms``, each statistic with its
+        ``cvar``, ``smoothness``, ``warm_step_ms`` (the mean over episodes of
+        :attr:`RiskTaskResult.step_time`, milliseconds), each statistic with its
         ``[low, high]`` interval under ``<name>_ci`` (a percentile bootstrap
         over episodes, 2000 resamples, seed 0).
     """
@@ -685,7 +690,7 @@ def summarise_risk_result(result: RiskTaskResult, *, gamma: float = 0.9) -> dict
         "var": (costs, var),
         "cvar": (costs, cvar),
         "smoothness": (result.smoothness, np.mean),
-        "step_time_ms": (1e3 * result.step_time, np.mean),
+        "warm_step_ms": (1e3 * result.step_time, np.mean),
     }
     summary: dict[str, object] = {"method": result.method, "episodes": int(costs.shape[0])}
     for key, (values, statistic) in columns.items():

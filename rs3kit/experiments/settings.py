@@ -9,8 +9,11 @@ chosen under, and for every cell where its values came from (a study of
 
 Two files ship with rs3kit (:data:`PACKAGED`): ``"hand"``, the settings of
 the first build (hand-tuned on 20 tuning episodes), and ``"tuned"``, found by
-``rs3kit tune`` (Optuna). :func:`load_settings` reads either by name, or a
-file of your own by path; :func:`settings_toml` writes one.
+``rs3kit tune`` (Optuna) and shipped by an explicit rule: of the candidates
+run on a cell's tuning seeds, the cheapest whose CVaR lies inside the best
+one's bootstrap interval (:func:`rs3kit.experiments.tuning.cheapest_within_best`).
+:func:`load_settings` reads either by name, or a file of your own by path;
+:func:`settings_toml` writes one.
 
 Examples
 --------

@@ -516,8 +516,15 @@ def dask_executor(
             message = f"cannot connect to the Dask scheduler {scheduler}: {error}"
             raise ConnectionError(message) from error
     else:
+        # No dashboard, and the scheduler's HTTP endpoint (which distributed
+        # opens even so, on port 8787 by default) on a free port: two sweeps
+        # on one machine must not collide.
         cluster = LocalCluster(
-            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            scheduler_kwargs={"dashboard_address": ":0"},
         )
         client = Client(cluster)
     try:

@@ -35,7 +35,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from rs3kit._validation import check_noise_model, check_positive_int, check_real
+from rs3kit._validation import (
+    check_no_nan,
+    check_noise_model,
+    check_positive_int,
+    check_real,
+    real_array,
+)
 from rs3kit.experiments.comparison import (
     PAPER_TABLE1,
     ComparisonSetup,
@@ -48,12 +54,15 @@ from rs3kit.sim import episode_streams
 from rs3kit.systems import CartPole, Pendulum
 
 __all__ = [
+    "RULE",
     "TUNING_SEED",
+    "RuleChoice",
     "TuningStudy",
     "best_cell",
     "budget_curve",
     "budget_ms",
     "cell_params",
+    "cheapest_within_best",
     "export_settings",
     "measure_warm_step",
     "suggest_cell",
@@ -68,6 +77,13 @@ TUNING_SEED = 5000
 
 _FEASIBLE = "feasible"
 _WARM = "warm_step_ms"
+_COSTS = "costs"
+
+#: The shipping rule, as the provenance of an exported cell states it.
+RULE = (
+    "the cheapest (lowest warm step on one thread) of the candidates whose tuning-seed "
+    "CVaR(0.9) lies inside the best one's 90 % bootstrap interval"
+)
 
 
 def _optuna() -> Any:
@@ -302,6 +318,156 @@ def measure_warm_step(setup: ComparisonSetup, *, solves: int = 6, seed: int = TU
     return 1e3 * float(np.median(times))
 
 
+@dataclass(frozen=True)
+class RuleChoice:
+    """What the shipping rule chose among candidate controllers of one cell.
+
+    The rule (:func:`cheapest_within_best`): among the candidates whose
+    tuning-seed CVaR lies inside the bootstrap interval of the best one's
+    (the lowest), the cheapest (the lowest warm step).
+
+    Parameters
+    ----------
+    chosen : int
+        Index of the chosen candidate.
+    best : int
+        Index of the candidate with the lowest CVaR.
+    cvar : ndarray of shape (C,)
+        Every candidate's CVaR of its episode costs.
+    interval : tuple of float
+        The best one's percentile-bootstrap interval ``(low, high)``.
+    inside : ndarray of shape (C,)
+        Whether each candidate's CVaR lies inside it (booleans).
+    step_ms : ndarray of shape (C,)
+        Every candidate's warm step (the cost the rule minimises).
+    """
+
+    chosen: int
+    best: int
+    cvar: FloatArray
+    interval: tuple[float, float]
+    inside: NDArray[np.bool_]
+    step_ms: FloatArray
+
+
+def cheapest_within_best(
+    costs: Any,
+    step_ms: Any,
+    *,
+    gamma: float = 0.9,
+    level: float = 0.9,
+    resamples: int = 2000,
+    seed: int = 0,
+) -> RuleChoice:
+    """The shipping rule: the cheapest candidate whose CVaR is inside the best one's interval.
+
+    Each candidate's CVaR(``gamma``) is computed over its episode costs on
+    the tuning seeds; the best candidate is the one with the lowest, and its
+    ``level`` percentile-bootstrap interval (episodes resampled,
+    :func:`rs3kit.experiments.sweep.bootstrap_interval`) says which other
+    CVaRs are not distinguishable from it on these episodes. Of those inside
+    the interval (the best always is), the one with the lowest warm step is
+    chosen; equal warm steps go to the lower CVaR, then the lower index.
+
+    Parameters
+    ----------
+    costs : array_like of shape (C, E)
+        Episode costs of ``C`` candidates on the same ``E`` tuning episodes.
+    step_ms : array_like of shape (C,)
+        Each candidate's warm step in milliseconds (measured on one thread),
+        ``> 0``.
+    gamma : float, default 0.9
+        The CVaR's level.
+    level : float, default 0.9
+        The interval's coverage.
+    resamples : int, default 2000
+        Bootstrap resamples.
+    seed : int, default 0
+        Seeds the resampling (the choice is reproducible).
+
+    Returns
+    -------
+    RuleChoice
+        The chosen and the best candidate, every CVaR, the interval.
+
+    Raises
+    ------
+    ValueError
+        If ``costs`` is not a non-empty ``(C, E)`` array without NaN,
+        ``step_ms`` does not hold ``C`` positive finite times, or a level is
+        not in (0, 1).
+
+    Examples
+    --------
+    Of three candidates on four episodes, the second has the lowest
+    CVaR(0.5) (the mean of the two worst); the first is inside its interval
+    and five times cheaper; the third is cheaper still but outside:
+
+    >>> costs = [[1.0, 2.0, 3.0, 9.0], [1.0, 2.0, 3.0, 8.0], [1.0, 2.0, 3.0, 30.0]]
+    >>> choice = cheapest_within_best(costs, [1.0, 5.0, 0.5], gamma=0.5)
+    >>> choice.best, choice.chosen, choice.cvar.tolist(), choice.interval
+    (1, 0, [6.0, 5.5, 16.5], (2.0, 8.0))
+    """
+    table = real_array(costs, "costs")
+    if table.ndim != 2 or table.size == 0:
+        message = f"costs must be a non-empty (C, E) array, got shape {table.shape}"
+        raise ValueError(message)
+    check_no_nan(table, "costs")
+    steps = real_array(step_ms, "step_ms")
+    if steps.shape != (table.shape[0],):
+        message = f"step_ms must have shape ({table.shape[0]},), got {steps.shape}"
+        raise ValueError(message)
+    if not np.all(np.isfinite(steps)) or np.any(steps <= 0):
+        message = f"step_ms must be positive and finite, got {steps.tolist()}"
+        raise ValueError(message)
+    gamma = check_real(gamma, "gamma", low=0.0, high=1.0, low_open=True, high_open=True)
+    cvar = np.asarray(CVaR(gamma)(table), dtype=np.float64)
+    best = int(np.argmin(cvar))
+    return _within_best(
+        cvar, table[best], steps, gamma=gamma, level=level, resamples=resamples, seed=seed
+    )
+
+
+def _within_best(
+    cvar: FloatArray,
+    best_costs: FloatArray,
+    steps: FloatArray,
+    *,
+    gamma: float,
+    level: float,
+    resamples: int,
+    seed: int,
+) -> RuleChoice:
+    """The rule, given every candidate's CVaR and the best one's episode costs.
+
+    Only the best candidate's episodes are resampled, so candidates known by
+    their CVaR alone (a study's trials) can be judged too.
+    """
+    from rs3kit.experiments.sweep import bootstrap_interval
+
+    risk = CVaR(gamma)
+    best = int(np.argmin(cvar))
+
+    def statistic(sample: FloatArray) -> float:
+        return float(risk(sample[None])[0])
+
+    low, high = bootstrap_interval(
+        best_costs, statistic, level=level, resamples=resamples, seed=seed
+    )
+    slack = 1e-9 * max(1.0, abs(high))  # the interval's ends, to rounding
+    inside = (cvar >= low - slack) & (cvar <= high + slack)
+    inside[best] = True  # a percentile interval may miss its own estimate on a few episodes
+    ranked = sorted(np.flatnonzero(inside), key=lambda i: (steps[i], cvar[i], i))
+    return RuleChoice(
+        chosen=int(ranked[0]),
+        best=best,
+        cvar=cvar,
+        interval=(float(low), float(high)),
+        inside=inside,
+        step_ms=steps,
+    )
+
+
 def _objective(study: TuningStudy, optuna: Any) -> Any:
     """Optuna's objective of a study: CVaR(0.9) of the tuning episodes' costs."""
     budget = float(study.budget_ms or 0.0)
@@ -337,6 +503,7 @@ def _objective(study: TuningStudy, optuna: Any) -> Any:
                 raise optuna.TrialPruned
         measured(trial, 1e3 * float(np.median(warm)) if warm else probe)
         trial.set_user_attr("mean", float(np.mean(costs)))
+        trial.set_user_attr(_COSTS, costs)  # the shipping rule's bootstrap needs them
         return value
 
     return objective
@@ -465,8 +632,17 @@ def _complete_feasible(optuna_study: Any) -> list[Any]:
     return sorted((t for t in done if t.user_attrs.get(_FEASIBLE, False)), key=lambda t: t.value)
 
 
-def best_cell(optuna_study: Any, storage: str = "") -> CellSettings:
-    """The best feasible trial of a study as a settings cell, with its provenance.
+def best_cell(optuna_study: Any, storage: str = "", *, rule: bool = True) -> CellSettings:
+    """The trial of a study to ship, as a settings cell with its provenance.
+
+    With ``rule`` (the default) that is the shipping rule's choice
+    (:data:`RULE`, :func:`cheapest_within_best`): of the complete feasible
+    trials whose CVaR lies inside the 90 % bootstrap interval of the best
+    trial's, the one with the lowest warm step. The interval needs the best
+    trial's episode costs, which :func:`tune` stores with every complete
+    trial (``user_attrs["costs"]``); a study whose best trial lacks them
+    (made before they were stored) gives its best trial, and the provenance
+    says so.
 
     Parameters
     ----------
@@ -474,11 +650,15 @@ def best_cell(optuna_study: Any, storage: str = "") -> CellSettings:
         A study made by :func:`tune`.
     storage : str, optional
         Its storage URL (recorded in the provenance).
+    rule : bool, default True
+        Apply the shipping rule; ``False``: the trial with the lowest CVaR.
 
     Returns
     -------
     CellSettings
-        The cell.
+        The cell; its provenance names the trial, its CVaR
+        (``objective_cvar``) and warm step, and under the rule the best
+        trial, its CVaR and interval.
 
     Raises
     ------
@@ -490,8 +670,31 @@ def best_cell(optuna_study: Any, storage: str = "") -> CellSettings:
     if not ranked:
         message = f"study {optuna_study.study_name!r} has no complete trial within its budget"
         raise ValueError(message)
-    best = ranked[0]
     attributes = optuna_study.user_attrs
+    best = ranked[0]
+    stored = best.user_attrs.get(_COSTS)
+    chosen: dict[str, str | int | float | bool] = {"rule": "the lowest CVaR"}
+    if rule and stored is not None and len(stored) == attributes["episodes"]:
+        choice = _within_best(
+            np.array([t.value for t in ranked], dtype=np.float64),
+            np.array(stored, dtype=np.float64),
+            np.array([t.user_attrs[_WARM] for t in ranked], dtype=np.float64),
+            gamma=0.9,
+            level=0.9,
+            resamples=2000,
+            seed=0,
+        )
+        chosen = {
+            "rule": RULE,
+            "best_trial": int(best.number),
+            "best_cvar": round(float(best.value), 3),
+            "best_interval_low": round(choice.interval[0], 3),
+            "best_interval_high": round(choice.interval[1], 3),
+            "within_interval": int(choice.inside.sum()),
+        }
+        best = ranked[choice.chosen]
+    elif rule:
+        chosen["rule"] = "the lowest CVaR (the best trial stores no episode costs to bootstrap)"
     tuning = TuningStudy(
         system=attributes["system"],
         noise=attributes["noise"],
@@ -521,6 +724,7 @@ def best_cell(optuna_study: Any, storage: str = "") -> CellSettings:
         "objective_cvar": round(float(best.value), 3),
         "warm_step_ms": round(float(best.user_attrs[_WARM]), 3),
         "budget_ms": float(tuning.budget_ms or 0.0),
+        **chosen,
     }
     return replace(cell, provenance=provenance)
 
@@ -543,8 +747,9 @@ def export_settings(
     noise_model: str = "unclipped",
     studies: list[str] | None = None,
     fallback: Settings | None = None,
+    rule: bool = True,
 ) -> Settings:
-    """Build settings from the best feasible trial of every study in a storage.
+    """Build settings from every study in a storage: the trial each ships (:func:`best_cell`).
 
     Parameters
     ----------
@@ -562,6 +767,9 @@ def export_settings(
         Cells for every Table 1 setting and policy that no study tuned (for
         instance ``load_settings("hand")``), marked ``not tuned`` in their
         provenance.
+    rule : bool, default True
+        Ship each study's trial by the shipping rule (:data:`RULE`); ``False``:
+        its trial with the lowest CVaR.
 
     Returns
     -------
@@ -585,7 +793,7 @@ def export_settings(
             continue
         loaded = optuna.load_study(study_name=summary.study_name, storage=storage)
         try:
-            cell = best_cell(loaded, storage)
+            cell = best_cell(loaded, storage, rule=rule)
         except ValueError:
             continue
         key = (cell.system, cell.noise, cell.policy)

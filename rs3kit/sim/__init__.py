@@ -12,6 +12,7 @@ from rs3kit.sim.closed_loop import (
     evaluate,
     simulate,
     smoothness,
+    warm_step_time,
 )
 from rs3kit.sim.environment import simulate_env
 
@@ -25,4 +26,5 @@ __all__ = [
     "simulate",
     "simulate_env",
     "smoothness",
+    "warm_step_time",
 ]

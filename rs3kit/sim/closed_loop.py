@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import json
-from collections.abc import Callable
+import zipfile
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Protocol
@@ -39,6 +40,7 @@ __all__ = [
     "evaluate",
     "simulate",
     "smoothness",
+    "warm_step_time",
 ]
 
 
@@ -169,19 +171,62 @@ class Trajectory:
         -------
         Trajectory
             The trajectory.
+
+        Raises
+        ------
+        FileNotFoundError
+            If there is no such file.
+        ValueError
+            If the file is not an episode :meth:`save` wrote: not an ``.npz``
+            archive, without the arrays of an episode, or with arrays that are
+            not numbers (the message names the file and what is missing).
         """
-        with np.load(Path(path)) as data:
-            return cls(
-                states=data["states"],
-                controls=data["controls"],
-                running_costs=data["running_costs"],
-                terminal_cost=float(data["terminal_cost"]),
-                total_cost=float(data["total_cost"]),
-                solve_times=data["solve_times"],
-                **{key: data[key] for key in _OPTIONAL if key in data.files},
-            )
+        source = Path(path)
+        what = f"{source} is not an episode (a Trajectory.save file)"
+        try:
+            archive = np.load(source)
+        except (ValueError, EOFError, zipfile.BadZipFile) as error:
+            kind = "it is empty" if source.stat().st_size == 0 else "not an .npz archive"
+            message = f"{what}: {kind}"
+            raise ValueError(message) from error
+        if not isinstance(archive, np.lib.npyio.NpzFile):
+            message = f"{what}: it holds a single array, not an .npz archive of arrays"
+            raise ValueError(message)
+        with archive as data:
+            missing = [key for key in _REQUIRED if key not in data.files]
+            if missing:
+                message = f"{what}: it lacks {missing} (it holds {sorted(data.files)})"
+                raise ValueError(message)
+            arrays = {}
+            for key in (*_REQUIRED, *(k for k in _OPTIONAL if k in data.files)):
+                try:
+                    arrays[key] = data[key]
+                except (ValueError, EOFError, zipfile.BadZipFile) as error:
+                    if "pickle" in str(error):  # object arrays need pickle, which is refused
+                        message = f"{what}: its array {key!r} holds Python objects, not numbers"
+                    else:
+                        message = f"{what}: its array {key!r} cannot be read (truncated?)"
+                    raise ValueError(message) from error
+                if arrays[key].dtype.kind not in "biuf":
+                    dtype = arrays[key].dtype
+                    message = f"{what}: its array {key!r} must hold numbers, got dtype {dtype}"
+                    raise ValueError(message)
+        try:
+            terminal, total = float(arrays.pop("terminal_cost")), float(arrays.pop("total_cost"))
+        except (TypeError, ValueError) as error:  # a cost that is not one number
+            message = f"{what}: terminal_cost and total_cost must be single numbers ({error})"
+            raise ValueError(message) from error
+        return cls(**arrays, terminal_cost=terminal, total_cost=total)
 
 
+_REQUIRED = (
+    "states",
+    "controls",
+    "running_costs",
+    "terminal_cost",
+    "total_cost",
+    "solve_times",
+)
 _OPTIONAL = ("measurements", "belief_mean", "belief_std", "rewards", "planned_controls")
 
 
@@ -431,6 +476,86 @@ def smoothness(trajectory: Trajectory) -> float:
     if controls.shape[0] < 2:
         return 0.0
     return float(np.abs(np.diff(controls, axis=0)).mean())
+
+
+def warm_step_time(
+    trajectories: Trajectory | Sequence[Trajectory],
+    statistic: Callable[[FloatArray], float] = np.mean,
+) -> float:
+    """The warm step: a statistic of the solve times, each episode's first left out.
+
+    An episode's first solve is cold (kernel builds, the cold start's
+    ``first_iterations``); every later one is warm-started from the previous
+    plan, which is what a controller costs in a running loop. The solve
+    times are the wall time of the controller's ``act`` (its solve, as
+    ``Trajectory.solve_times`` records it); the plant and the cost are
+    not in them. ``rs3kit run`` (``warm ms``, ``warm_step_ms``) and the risk
+    tasks (``RiskTaskResult.step_time``) report it.
+
+    Parameters
+    ----------
+    trajectories : Trajectory or sequence of Trajectory
+        One episode, or ``E`` episodes of ``K_e`` steps each (the lengths
+        may differ).
+    statistic : callable, default numpy.mean
+        Reduces the pooled warm solve times, an ndarray of shape
+        ``(sum_e (K_e - 1),)`` in seconds (episode by episode, in order), to
+        a number: ``numpy.median`` gives the median warm step.
+
+    Returns
+    -------
+    float
+        The statistic, in seconds: for several episodes, of all their warm
+        solves pooled (an episode weighs by its number of steps). NaN if no
+        episode has more than one step (there is no warm step), or where the
+        controller reported no ``solve_time``.
+
+    Raises
+    ------
+    TypeError
+        If ``trajectories`` holds something else than a Trajectory, or
+        ``statistic`` is not callable.
+    ValueError
+        If ``trajectories`` is empty.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> def episode(times):
+    ...     k = len(times)
+    ...     return Trajectory(np.zeros((k + 1, 1)), np.zeros((k, 1)), np.zeros(k), 0.0, 0.0,
+    ...                       np.array(times))
+    >>> first, second = episode([0.5, 0.25, 0.75]), episode([0.5, 1.0])
+    >>> warm_step_time(first)
+    0.5
+    >>> warm_step_time([first, second]), warm_step_time([first, second], np.max)
+    (0.6666666666666666, 1.0)
+    """
+    if isinstance(trajectories, Trajectory):
+        episodes = [trajectories]
+    elif isinstance(trajectories, Sequence):
+        episodes = list(trajectories)
+    else:
+        message = (
+            f"trajectories must be a Trajectory or a sequence of them, "
+            f"got {type(trajectories).__name__}"
+        )
+        raise TypeError(message)
+    if not episodes:
+        message = "trajectories must hold at least one episode, got none"
+        raise ValueError(message)
+    for index, trajectory in enumerate(episodes):
+        if not isinstance(trajectory, Trajectory):
+            message = (
+                f"trajectories must be a Trajectory or a sequence of them, "
+                f"got {type(trajectory).__name__} at index {index}"
+            )
+            raise TypeError(message)
+    if not callable(statistic):
+        message = f"statistic must be callable, got {type(statistic).__name__}"
+        raise TypeError(message)
+    warm = np.concatenate([np.asarray(t.solve_times, dtype=float)[1:] for t in episodes])
+    return float(statistic(warm)) if warm.size else float("nan")
 
 
 def _total_cost(trajectory: object) -> float:

@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from typing import TypeVar
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -13,6 +17,11 @@ from rs3kit.shape.base import ShapeFunction
 __all__ = ["check_risk_measure", "check_sampling_distribution", "check_shape_function"]
 
 FloatArray = NDArray[np.float64]
+Result = TypeVar("Result")
+
+# Marks the AssertionErrors the checks raise themselves, so that a guard
+# (:func:`_guard`) passes them on and wraps only what the checked code raised.
+_CONTRACT = "_rs3kit_contract_failure"
 
 
 def _fail(owner: object, message: str) -> AssertionError:
@@ -34,7 +43,77 @@ def _fail(owner: object, message: str) -> AssertionError:
     summary = repr(owner)
     if " object at 0x" in summary or not summary.startswith(name):
         summary = name
-    return AssertionError(f"{summary}: {message}")
+    error = AssertionError(f"{summary}: {message}")
+    setattr(error, _CONTRACT, True)
+    return error
+
+
+@contextmanager
+def _guard(owner: object, checking: str, given: str, *, strict: bool = False) -> Iterator[None]:
+    """Turn an exception of the checked code into an ``AssertionError`` naming the property.
+
+    Parameters
+    ----------
+    owner : object
+        The object under test.
+    checking : str
+        The property being checked (``"that +inf costs give no NaN"``).
+    given : str
+        The input the checked code was called with.
+    strict : bool, default False
+        Raise numpy's floating-point errors (overflow, invalid value,
+        division by zero) inside the block, as the property requires.
+
+    Raises
+    ------
+    AssertionError
+        ``"<owner>: raised <type> (<message>) while checking <property>, on
+        <input>"``, chained to the original exception; the checks' own
+        failures pass unchanged.
+    """
+    try:
+        if strict:
+            with np.errstate(over="raise", invalid="raise", divide="raise"):
+                yield
+        else:
+            yield
+    except Exception as error:
+        if getattr(error, _CONTRACT, False):
+            raise
+        floating = " (numpy floating-point errors are raised here)" if strict else ""
+        message = (
+            f"raised {type(error).__name__} ({error}) while checking {checking}, "
+            f"on {given}{floating}"
+        )
+        raise _fail(owner, message) from error
+
+
+def _call(
+    owner: object, checking: str, given: str, call: Callable[[], Result], *, strict: bool = False
+) -> Result:
+    """``call()`` inside :func:`_guard`.
+
+    Parameters
+    ----------
+    owner : object
+        The object under test.
+    checking : str
+        The property being checked.
+    given : str
+        The input of the call.
+    call : callable
+        The call into the checked code.
+    strict : bool, default False
+        Raise numpy's floating-point errors inside the call.
+
+    Returns
+    -------
+    object
+        What the call returned.
+    """
+    with _guard(owner, checking, given, strict=strict):
+        return call()
+    raise AssertionError  # pragma: no cover - the guard returns or raises
 
 
 def _require(condition: bool, owner: object, message: str) -> None:
@@ -66,11 +145,25 @@ def _rejects(owner: object, call: object, argument: object, what: str) -> None:
         Its argument.
     what : str
         A description of the bad input.
+
+    Raises
+    ------
+    AssertionError
+        If the call returns, or raises anything but ``ValueError`` (chained
+        to that exception).
     """
     try:
         call(argument)  # type: ignore[operator]
     except ValueError:
         return
+    except Exception as error:
+        if getattr(error, _CONTRACT, False):
+            raise
+        message = (
+            f"raised {type(error).__name__} ({error}) for {what} instead of ValueError "
+            "(ShapeError for a bad shape)"
+        )
+        raise _fail(owner, message) from error
     raise _fail(owner, f"accepted {what} instead of raising ValueError")
 
 
@@ -100,38 +193,67 @@ def check_risk_measure(measure: RiskMeasure, *, rng: np.random.Generator) -> Non
     costs = rng.lognormal(size=(n, m))
     weights = rng.dirichlet(np.ones(m))
     costs_copy, weights_copy = costs.copy(), weights.copy()
-    risk = measure(costs)
+    given = f"lognormal costs of shape {(n, m)}"
+    weighted_given = f"{given} with Dirichlet weights of shape {(m,)}"
+
+    def risk_of(checking: str, what: str, *arguments: FloatArray) -> FloatArray:
+        return _call(measure, checking, what, lambda: measure(*arguments))
+
+    risk = risk_of("the output shape (N,)", given, costs)
     _require(risk.shape == (n,), measure, f"returned shape {risk.shape}, expected {(n,)}")
     _require(bool(np.isfinite(risk).all()), measure, "gave non-finite risk for finite costs")
-    _require(bool(np.array_equal(measure(costs), risk)), measure, "is not deterministic")
+    again = risk_of("determinism", given, costs)
+    _require(bool(np.array_equal(again, risk)), measure, "is not deterministic")
     order = rng.permutation(m)
+    permuted = risk_of(
+        "the invariance to the order of the scenarios",
+        f"{given}, scenarios permuted",
+        costs[:, order],
+    )
     _require(
-        bool(np.allclose(measure(costs[:, order]), risk, rtol=1e-12, atol=1e-12)),
+        bool(np.allclose(permuted, risk, rtol=1e-12, atol=1e-12)),
         measure,
         "depends on the order of the scenarios",
     )
-    weighted = measure(costs, weights)
+    weighted = risk_of("weighted scenarios", weighted_given, costs, weights)
+    weighted_permuted = risk_of(
+        "the invariance to the order of weighted scenarios",
+        f"{weighted_given}, scenarios and weights permuted",
+        costs[:, order],
+        weights[order],
+    )
     _require(
-        bool(
-            np.allclose(measure(costs[:, order], weights[order]), weighted, rtol=1e-12, atol=1e-12)
-        ),
+        bool(np.allclose(weighted_permuted, weighted, rtol=1e-12, atol=1e-12)),
         measure,
         "depends on the order of weighted scenarios",
     )
+    uniform = risk_of(
+        "that uniform weights equal no weights",
+        f"{given} with uniform weights 1/{m}",
+        costs,
+        np.full(m, 1.0 / m),
+    )
     _require(
-        bool(np.allclose(measure(costs, np.full(m, 1.0 / m)), risk, rtol=1e-12, atol=1e-12)),
+        bool(np.allclose(uniform, risk, rtol=1e-12, atol=1e-12)),
         measure,
         "gives other values with uniform weights than with none",
     )
     shift = 3.5
+    shifted = risk_of(
+        "translation equivariance (risk(J + c) = risk(J) + c)",
+        f"{given} plus {shift}",
+        costs + shift,
+    )
     _require(
-        bool(np.allclose(measure(costs + shift), risk + shift, rtol=1e-10, atol=1e-10)),
+        bool(np.allclose(shifted, risk + shift, rtol=1e-10, atol=1e-10)),
         measure,
         "is not translation-equivariant (risk(J + c) != risk(J) + c)",
     )
-    constant = np.full((2, m), 2.25)
+    constant = risk_of(
+        "the risk of a constant cost", f"costs of shape {(2, m)}, all 2.25", np.full((2, m), 2.25)
+    )
     _require(
-        bool(np.allclose(measure(constant), 2.25, rtol=1e-12, atol=1e-12)),
+        bool(np.allclose(constant, 2.25, rtol=1e-12, atol=1e-12)),
         measure,
         "gives a constant cost c a risk other than c",
     )
@@ -140,16 +262,26 @@ def check_risk_measure(measure: RiskMeasure, *, rng: np.random.Generator) -> Non
     dropped /= dropped.sum()
     moved = costs.copy()
     moved[:, -1] = 1e6
+    zero_given = f"{weighted_given}, the last scenario's weight 0"
+    ignored = risk_of(
+        "that a scenario of weight 0 does not count", f"{zero_given}, its cost 1e6", moved, dropped
+    )
+    reference = risk_of("that a scenario of weight 0 does not count", zero_given, costs, dropped)
     _require(
-        bool(np.allclose(measure(moved, dropped), measure(costs, dropped), rtol=1e-12, atol=1e-12)),
+        bool(np.allclose(ignored, reference, rtol=1e-12, atol=1e-12)),
         measure,
         "is affected by a scenario of weight 0",
     )
     diverged = costs.copy()
     diverged[0, 0] = np.inf
     diverged[1] = np.inf
-    with np.errstate(over="raise", invalid="raise", divide="raise"):
-        risk_diverged = measure(diverged)
+    risk_diverged = _call(
+        measure,
+        "that +inf costs (diverged rollouts) give no NaN",
+        f"{given}, cost [0, 0] and every cost of row 1 +inf",
+        lambda: measure(diverged),
+        strict=True,
+    )
     _require(not bool(np.isnan(risk_diverged).any()), measure, "gave NaN for +inf costs")
     _require(bool(np.isposinf(risk_diverged[1])), measure, "gave a finite risk for all-inf costs")
     _require(
@@ -190,7 +322,12 @@ def check_shape_function(shape: ShapeFunction, *, rng: np.random.Generator) -> N
     n = 50
     values = rng.normal(10.0, 3.0, size=n)
     values_copy = values.copy()
-    weights = shape(values)
+    given = f"risks of shape {(n,)} drawn from N(10, 3^2)"
+
+    def weights_of(checking: str, what: str, risks: FloatArray) -> FloatArray:
+        return _call(shape, checking, what, lambda: shape(risks))
+
+    weights = weights_of("that the weights are a probability vector", given, values)
 
     def is_distribution(w: FloatArray) -> bool:
         return bool(
@@ -198,7 +335,8 @@ def check_shape_function(shape: ShapeFunction, *, rng: np.random.Generator) -> N
         )
 
     _require(is_distribution(weights), shape, "weights are not a probability vector of shape (N,)")
-    _require(bool(np.array_equal(shape(values), weights)), shape, "is not deterministic")
+    again = weights_of("determinism", given, values)
+    _require(bool(np.array_equal(again, weights)), shape, "is not deterministic")
     order = np.argsort(values)
     _require(
         bool((np.diff(weights[order]) <= 1e-15).all()),
@@ -206,14 +344,17 @@ def check_shape_function(shape: ShapeFunction, *, rng: np.random.Generator) -> N
         "gives a lower risk a smaller weight (not monotone)",
     )
     permutation = rng.permutation(n)
+    permuted = weights_of("permutation equivariance", f"{given}, permuted", values[permutation])
     _require(
-        bool(np.allclose(shape(values[permutation]), weights[permutation], rtol=1e-12, atol=1e-15)),
+        bool(np.allclose(permuted, weights[permutation], rtol=1e-12, atol=1e-15)),
         shape,
         "is not permutation-equivariant",
     )
     diverged = values.copy()
     diverged[:5] = np.inf
-    weights_diverged = shape(diverged)
+    weights_diverged = weights_of(
+        "that +inf risks (diverged candidates) get weight 0", f"{given}, the first 5 +inf", diverged
+    )
     _require(
         is_distribution(weights_diverged), shape, "weights with +inf risks are not a distribution"
     )
@@ -221,8 +362,13 @@ def check_shape_function(shape: ShapeFunction, *, rng: np.random.Generator) -> N
     spread = np.concatenate(
         [[-1e300, -1.0, 0.0, 1e-300], rng.normal(size=n - 8), [1.0, 1e10, 1e300, 1.7e308]]
     )
-    with np.errstate(over="raise", invalid="raise", divide="raise"):
-        weights_spread = shape(spread)
+    weights_spread = _call(
+        shape,
+        "that risks spanning 1e-300..1e308 give finite weights",
+        f"risks of shape {(n,)} from -1e300 to 1.7e308",
+        lambda: shape(spread),
+        strict=True,
+    )
     _require(
         is_distribution(weights_spread),
         shape,
@@ -261,8 +407,8 @@ def check_sampling_distribution(
     covariance of :math:`T(\eta)` matches :attr:`fisher_information`
     (within 6 standard errors of each entry); that the natural parameters
     round-trip; that :meth:`step` is the natural-gradient step -- a small
-    step moves :math:`	heta` by :math:`lpha F^{-1} g` and the mean
-    statistics by :math:`lpha g` to first order, a zero step or gradient
+    step moves :math:`\theta` by :math:`\alpha F^{-1} g` and the mean
+    statistics by :math:`\alpha g` to first order, a zero step or gradient
     changes nothing, the family is kept -- and the stepped distribution's
     samples match its own moments; that :meth:`update` equals :meth:`step`
     applied to :meth:`gradient`; for a
@@ -297,55 +443,83 @@ def check_sampling_distribution(
     check_rng(rng)
     d, s = distribution.dim, distribution.n_statistics
     seed = int(rng.integers(2**32))
-    samples = distribution.sample(n_samples, rng=np.random.default_rng(seed))
-    _require(samples.shape == (n_samples, d), distribution, f"samples have shape {samples.shape}")
-    _require(bool(np.isfinite(samples).all()), distribution, "drew non-finite samples")
-    again = distribution.sample(n_samples, rng=np.random.default_rng(seed))
-    _require(bool(np.array_equal(samples, again)), distribution, "is not reproducible from a seed")
-    # NumPy's global state must be untouched by sampling.
-    before = np.random.get_state()  # noqa: NPY002
-    distribution.sample(3, rng=np.random.default_rng(seed))
-    after = np.random.get_state()  # noqa: NPY002
+    drawn = f"{n_samples} samples (a seeded generator)"
+    with _guard(distribution, "sampling (shape, finiteness, reproducibility)", drawn):
+        samples = distribution.sample(n_samples, rng=np.random.default_rng(seed))
+        _require(
+            samples.shape == (n_samples, d), distribution, f"samples have shape {samples.shape}"
+        )
+        _require(bool(np.isfinite(samples).all()), distribution, "drew non-finite samples")
+        again = distribution.sample(n_samples, rng=np.random.default_rng(seed))
+        _require(
+            bool(np.array_equal(samples, again)), distribution, "is not reproducible from a seed"
+        )
+        # NumPy's global state must be untouched by sampling.
+        before = np.random.get_state()  # noqa: NPY002
+        distribution.sample(3, rng=np.random.default_rng(seed))
+        after = np.random.get_state()  # noqa: NPY002
     _require(
         all(np.array_equal(a, b) for a, b in zip(before, after, strict=True)),
         distribution,
         "used NumPy's global random state",
     )
     samples_copy = samples.copy()
-    _check_moments(distribution, samples)
-    theta = distribution.natural_parameters
-    _require(theta.shape == (s,), distribution, "natural_parameters is not (S,)")
-    rebuilt = distribution.with_natural_parameters(theta)
-    _require(
-        _close(rebuilt.natural_parameters, theta, 1e-10, 1e-12),
-        distribution,
-        "with_natural_parameters does not round-trip",
-    )
+    _check_moments(distribution, samples, f"its own {drawn}")
+    with _guard(distribution, "that the natural parameters round-trip", "natural_parameters"):
+        theta = distribution.natural_parameters
+        _require(np.shape(theta) == (s,), distribution, "natural_parameters is not (S,)")
+        rebuilt = distribution.with_natural_parameters(theta)
+        _require(
+            _close(rebuilt.natural_parameters, theta, 1e-10, 1e-12),
+            distribution,
+            "with_natural_parameters does not round-trip",
+        )
     weights = rng.dirichlet(np.ones(64))
     candidates = samples[:64]
-    gradient = distribution.gradient(candidates, weights)
-    _require(gradient.shape == (s,), distribution, "gradient is not (S,)")
+    with _guard(
+        distribution, "the gradient", "64 of its samples with Dirichlet weights of shape (64,)"
+    ):
+        gradient = distribution.gradient(candidates, weights)
+        _require(np.shape(gradient) == (s,), distribution, "gradient is not (S,)")
     _check_step(distribution, gradient)
-    updated = distribution.update(candidates, weights, 0.3)
-    stepped = distribution.step(gradient, 0.3)
-    _require(
-        _close(updated.natural_parameters, stepped.natural_parameters, 1e-8, 1e-10),
+    with _guard(
         distribution,
-        "update(eta, w, alpha) differs from step(gradient(eta, w), alpha)",
-    )
+        "that update equals step applied to gradient",
+        "64 of its samples with Dirichlet weights, step size 0.3",
+    ):
+        updated = distribution.update(candidates, weights, 0.3)
+        stepped = distribution.step(gradient, 0.3)
+        _require(
+            _close(updated.natural_parameters, stepped.natural_parameters, 1e-8, 1e-10),
+            distribution,
+            "update(eta, w, alpha) differs from step(gradient(eta, w), alpha)",
+        )
     # A step to the farthest candidate moves the distribution by about one
     # spread: its samples must follow its own (moved) moments.
     farthest = np.zeros(64)
     farthest[int(np.argmax(np.abs(candidates - distribution.mean).sum(axis=1)))] = 1.0
-    big = distribution.step(distribution.gradient(candidates, farthest), 0.5)
-    _check_moments(big, big.sample(n_samples, rng=np.random.default_rng(seed + 1)))
+    with _guard(
+        distribution,
+        "the moments after a large step",
+        f"a step of size 0.5 to its farthest sample, then {drawn}",
+    ):
+        big = distribution.step(distribution.gradient(candidates, farthest), 0.5)
+        big_samples = big.sample(n_samples, rng=np.random.default_rng(seed + 1))
+    _check_moments(big, big_samples, f"{drawn} after a step of size 0.5 to its farthest sample")
     _require(bool(np.array_equal(samples, samples_copy)), distribution, "modified its input")
     if isinstance(distribution, TimeIndexedDistribution):
         _check_shift(distribution, stepped, 1 if time_steps is None else time_steps)
 
 
-def _check_moments(distribution: SamplingDistribution, samples: FloatArray) -> None:
+def _check_moments(distribution: SamplingDistribution, samples: FloatArray, given: str) -> None:
     """The sample mean and covariance of ``T(eta)`` against ``mean_statistics`` and ``F``."""
+    checking = "the moments of T(eta) against mean_statistics and fisher_information"
+    with _guard(distribution, checking, given):
+        _moments(distribution, samples)
+
+
+def _moments(distribution: SamplingDistribution, samples: FloatArray) -> None:
+    """The body of :func:`_check_moments`."""
     n, d, s = samples.shape[0], distribution.dim, distribution.n_statistics
     statistics = distribution.sufficient_statistics(samples)
     _require(
@@ -382,6 +556,13 @@ def _check_moments(distribution: SamplingDistribution, samples: FloatArray) -> N
 
 def _check_step(distribution: SamplingDistribution, gradient: FloatArray) -> None:
     """A step is the natural-gradient step, to first order in the step size."""
+    checking = "that step is the natural-gradient step"
+    with _guard(distribution, checking, "its gradient at 64 of its samples, steps 0 to 0.5"):
+        _step(distribution, gradient)
+
+
+def _step(distribution: SamplingDistribution, gradient: FloatArray) -> None:
+    """The body of :func:`_check_step`."""
     theta = distribution.natural_parameters
     s = theta.shape[0]
     unchanged = distribution.step(gradient, 0.0)
@@ -427,6 +608,16 @@ def _check_shift(
     distribution: TimeIndexedDistribution, moved: SamplingDistribution, time_steps: int
 ) -> None:
     """``shift`` moves the blocks forward and refills the tail from the initial distribution."""
+    checking = "that shift moves the blocks and refills the tail"
+    given = f"the distribution after one step, time_steps={time_steps}"
+    with _guard(distribution, checking, given):
+        _shift(distribution, moved, time_steps)
+
+
+def _shift(
+    distribution: TimeIndexedDistribution, moved: SamplingDistribution, time_steps: int
+) -> None:
+    """The body of :func:`_check_shift`."""
     d, s = distribution.dim, distribution.n_statistics
     _require(d % time_steps == 0, distribution, f"time_steps={time_steps} does not divide D={d}")
     if not isinstance(moved, TimeIndexedDistribution):  # pragma: no cover - checked by step

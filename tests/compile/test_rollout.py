@@ -155,7 +155,7 @@ def test_bad_inputs_are_rejected() -> None:
     rollout = compile_rollout(model, cost, 10)
     x0, params = np.zeros((4, 2)), np.tile(model.nominal_parameters, (4, 1))
     controls = np.zeros((3, 10, 1))
-    with pytest.raises(ShapeError, match="controls"):
+    with pytest.raises(ShapeError, match="blocks"):
         rollout(x0, params, np.zeros((3, 9, 1)))
     with pytest.raises(ShapeError, match="x0"):
         rollout(np.zeros((4, 3)), params, controls)

@@ -99,7 +99,8 @@ def test_lone_polynomial_coefficients_against_mpmath() -> None:
         worst = mpmath.mpf(0)
         for r in mpmath.linspace(mpmath.mpf("1e-6"), mpmath.pi / 2, 2000):
             z = r * r
-            poly = mpmath.polyval(coefficients[::-1], z)
+            # A plain sum: mpmath.polyval is deprecated from mpmath 1.4.
+            poly = mpmath.fsum(c * z**k for k, c in enumerate(coefficients))
             worst = max(worst, abs((r + r * z * poly) / mpmath.sin(r) - 1))
     assert worst < 1e-17
 

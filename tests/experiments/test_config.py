@@ -64,7 +64,7 @@ def test_overrides_replace_only_what_is_given() -> None:
     [
         (("\n[run]\n", "\n[runs]\n"), "unknown tables \\['runs'\\]"),
         (("n_samples = ", "n_sample = "), "\\[controller\\] has unknown keys \\['n_sample'\\]"),
-        (("episodes = 10\n", ""), "\\[run\\] lacks \\['episodes'\\]"),
+        (("episodes = 10\n", "episodes = 0\n"), "\\[run\\] episodes = 0: episodes must be"),
         (('risk = "cvar"', 'risk = "median"'), "risk must be one of"),
         (('schedule = "constant"', 'schedule = "cosine"'), "schedule must be 'constant' or"),
         (("gamma = 0.9", "gamma = 1.5"), "gamma"),

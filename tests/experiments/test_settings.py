@@ -168,3 +168,28 @@ def test_the_tuned_settings_cover_every_cell_with_their_provenance() -> None:
             assert setup.noise_model == "unclipped"
             assert setup.horizon == cell.horizon
             assert setup.controller.n_samples == cell.n_samples
+
+
+def test_the_tuned_table1_cells_were_shipped_by_the_rule() -> None:
+    from rs3kit.experiments.tuning import RULE
+
+    tuned = load_settings("tuned")
+    for system, noise in SETTINGS:
+        for policy in POLICIES:
+            provenance = tuned.cell(system, noise, policy).provenance
+            assert provenance["rule"] == RULE
+            # the chosen candidate's CVaR lies inside the best one's interval, which
+            # holds the best one's CVaR, and it is no slower than the best one
+            low, high = provenance["best_interval_low"], provenance["best_interval_high"]
+            assert low <= provenance["best_cvar"] <= provenance["objective_cvar"] <= high
+            assert provenance["within_interval"] >= 1
+            listed = dict(
+                entry.split(" ", 1) for entry in str(provenance["candidates"]).split("; ")
+            )
+            best = listed[str(provenance["best"])]
+            assert f"CVaR {provenance['best_cvar']:.2f}" in best
+            best_ms = float(best.rsplit(", ", 1)[1].removesuffix(" ms"))
+            assert provenance["warm_step_ms"] <= best_ms + 0.005  # listed to 0.01 ms
+    # The main job's cell (`rs3kit run`'s default) steps within a quarter of the 50 ms.
+    main_job = tuned.cell("pendulum", 1.0, "open_loop").provenance
+    assert main_job["warm_step_ms"] <= 12.5

@@ -133,7 +133,7 @@ def test_bootstrap_interval_covers_the_mean_of_a_normal_sample() -> None:
 def test_report_command_on_an_empty_folder_is_a_one_line_error(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    assert main(["report", str(tmp_path)]) == 1
+    assert main(["report", str(tmp_path)]) == 2
     error = capsys.readouterr().err
     assert error.startswith(f"rs3kit: error: {tmp_path} holds no stored results (done/*.json)")
     assert error.count("\n") == 1

@@ -26,7 +26,12 @@ from rs3kit.experiments import (  # noqa: E402
     suggest_cell,
     tune,
 )
-from rs3kit.experiments.tuning import tuning_report  # noqa: E402
+from rs3kit.experiments.tuning import (  # noqa: E402
+    RULE,
+    cheapest_within_best,
+    tuning_report,
+)
+from rs3kit.risk import CVaR  # noqa: E402
 
 # Two-step episodes keep a trial to about a second.
 TINY = {"episodes": 2, "steps": 2}
@@ -61,6 +66,12 @@ def test_a_three_trial_study_stores_to_sqlite_and_resumes(tmp_path: Path) -> Non
         assert len(trial.intermediate_values) == 2
         assert trial.value == trial.intermediate_values[1]
         assert trial.value >= trial.user_attrs["mean"]
+        # the episode costs are stored (the shipping rule bootstraps them); CVaR(0.9)
+        # of two equally likely costs is the larger one
+        costs = trial.user_attrs["costs"]
+        assert len(costs) == 2
+        assert trial.value == pytest.approx(max(costs))
+        assert trial.user_attrs["mean"] == pytest.approx(sum(costs) / 2)
 
 
 def test_a_study_can_start_from_another_studys_best(tmp_path: Path) -> None:
@@ -98,16 +109,29 @@ def test_an_over_budget_trial_is_infeasible(tmp_path: Path) -> None:
         export_settings(storage)
 
 
-def test_the_best_trial_exports_to_settings_that_load_and_rebuild_it(tmp_path: Path) -> None:
+def test_the_rules_trial_exports_to_settings_that_load_and_rebuild_it(tmp_path: Path) -> None:
     storage = f"sqlite:///{tmp_path / 'study.db'}"
     result = tune(_study(), 3, storage, sampler_seed=0)
+    complete = optuna.trial.TrialState.COMPLETE
+    done = [t for t in result.trials if t.state == complete and t.user_attrs["feasible"]]
+    lowest = min(done, key=lambda t: t.value)
+    (plain,) = export_settings(storage, rule=False).cells
+    assert plain.provenance["trial"] == lowest.number
+    assert plain.provenance["rule"] == "the lowest CVaR"
     settings = export_settings(storage, name="mine")
     (cell,) = settings.cells
-    best = min(
-        (t for t in result.trials if t.state == optuna.trial.TrialState.COMPLETE),
-        key=lambda t: t.value,
-    )
+    # Two episodes: a resampled CVaR(0.9) is the larger of two draws, the smaller cost
+    # of the lowest trial with probability 1/4 and its larger with 3/4, so the 90 %
+    # interval runs from one cost to the other; the rule ships the fastest inside it.
+    low, high = min(lowest.user_attrs["costs"]), max(lowest.user_attrs["costs"])
+    inside = [t for t in done if low <= t.value <= high]
+    best = min(inside, key=lambda t: (t.user_attrs["warm_step_ms"], t.value))
     assert cell.provenance["trial"] == best.number
+    assert cell.provenance["best_trial"] == lowest.number
+    assert cell.provenance["best_interval_low"] == pytest.approx(low, abs=1e-3)
+    assert cell.provenance["best_interval_high"] == pytest.approx(high, abs=1e-3)
+    assert cell.provenance["within_interval"] == len(inside)
+    assert cell.provenance["rule"] == RULE
     assert cell.provenance["trials"] == 3
     assert cell.provenance["tuning_seeds"] == "5000-5001"
     assert cell.provenance["objective_cvar"] == pytest.approx(best.value, abs=1e-3)
@@ -122,6 +146,81 @@ def test_the_best_trial_exports_to_settings_that_load_and_rebuild_it(tmp_path: P
     setup = pendulum_setup(1.0, settings=path)
     assert setup.noise_model == "unclipped"
     assert setup.controller.n_scenarios == best.params["n_scenarios"]
+
+
+def _two_valued(worst: float, count: int = 2, episodes: int = 20) -> np.ndarray:
+    """``episodes - count`` costs of 100 and ``count`` of ``worst``, shuffled."""
+    costs = np.array([100.0] * (episodes - count) + [worst] * count)
+    return np.random.default_rng(count).permutation(costs)
+
+
+def test_the_rule_ships_the_cheapest_inside_the_best_ones_interval() -> None:
+    # 20 episodes: CVaR(0.9) is the mean of the two worst. The best candidate has
+    # 18 costs of 100 and 2 of 200: CVaR 200. A resample holds k ~ Binomial(20, 0.1)
+    # of the 200s, and its CVaR is 100 (k = 0, probability 0.122), 150 (k = 1,
+    # 0.270) or 200 (k >= 2, 0.608): the 90 % interval is [100, 200].
+    best = _two_valued(200.0)
+    tie = _two_valued(200.0)[::-1]  # the same CVaR on other seeds' order
+    close = np.array([100.0] * 18 + [150.0, 250.0])  # CVaR (150 + 250) / 2 = 200
+    above = _two_valued(200.5)  # CVaR 200.5: just outside
+    costs = np.stack([best, tie, close, above])
+    expected = [np.sort(row)[-2:].mean() for row in costs]  # the mean of the two worst
+    choice = cheapest_within_best(costs, [40.0, 10.0, 5.0, 1.0])
+    np.testing.assert_allclose(choice.cvar, expected)
+    assert choice.interval == pytest.approx((100.0, 200.0))
+    assert choice.inside.tolist() == [True, True, True, False]
+    assert choice.best == 0  # the first of the equal lowest
+    assert choice.chosen == 2  # the fastest inside; the faster 200.5 is outside
+    # Without the close candidate the tie (10 ms) is the cheapest inside.
+    assert cheapest_within_best(costs[[0, 1, 3]], [40.0, 10.0, 1.0]).chosen == 1
+    # A best whose episodes all cost the same has the interval of one point.
+    flat = np.full((3, 24), 170.0)
+    flat[1, 0] = 170.5
+    flat[2, 3] = 169.0  # the lowest CVaR? no: one cheaper episode leaves CVaR(0.9) at 170
+    choice = cheapest_within_best(flat, [3.0, 1.0, 2.0])
+    assert choice.interval == pytest.approx((170.0, 170.0))
+    assert choice.cvar[1] > 170.0
+    assert choice.inside.tolist() == [True, False, True]
+    assert choice.chosen == 2
+    # Equal warm steps go to the lower CVaR: a best of CVaR 190 (its worst two 180
+    # and 200) reaches 200 in the resamples that draw the 200 twice (probability
+    # 0.26), so a candidate of CVaR 195 is inside, and loses the tie.
+    lower = np.array([100.0] * 18 + [180.0, 200.0])
+    higher = np.array([100.0] * 18 + [190.0, 200.0])
+    choice = cheapest_within_best(np.stack([higher, lower]), [5.0, 5.0])
+    assert choice.cvar.tolist() == pytest.approx([195.0, 190.0])
+    assert choice.inside.tolist() == [True, True]
+    assert choice.chosen == 1
+    # Cheaper wins over a lower CVaR inside the interval: 195 at 1 ms against 190 at 5.
+    assert cheapest_within_best(np.stack([higher, lower]), [1.0, 5.0]).chosen == 0
+
+
+def test_the_rules_cvar_is_the_risk_measures_on_many_episodes() -> None:
+    rng = np.random.default_rng(3)
+    costs = 170.0 + rng.gamma(2.0, 3.0, size=(5, 40))
+    choice = cheapest_within_best(costs, rng.uniform(1.0, 50.0, size=5))
+    for row, value in zip(costs, choice.cvar, strict=True):
+        assert value == pytest.approx(np.sort(row)[-4:].mean())  # 40 episodes: the worst 4
+    np.testing.assert_allclose(choice.cvar, CVaR(0.9)(costs))
+    low, high = choice.interval
+    assert low < choice.cvar[choice.best] < high
+    assert choice.chosen == int(np.argmin(np.where(choice.inside, choice.step_ms, np.inf)))
+
+
+@pytest.mark.parametrize(
+    ("costs", "steps", "match"),
+    [
+        (np.ones(4), [1.0], r"costs must be a non-empty \(C, E\) array"),
+        (np.ones((2, 0)), [1.0, 1.0], "costs must be a non-empty"),
+        (np.full((2, 3), np.nan), [1.0, 1.0], "costs"),
+        (np.ones((2, 3)), [1.0], r"step_ms must have shape \(2,\)"),
+        (np.ones((2, 3)), [1.0, 0.0], "step_ms must be positive"),
+        (np.ones((2, 3)), [1.0, np.inf], "step_ms must be positive"),
+    ],
+)
+def test_the_rule_refuses_bad_candidates(costs: object, steps: object, match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        cheapest_within_best(costs, steps)
 
 
 def test_export_prefers_the_study_with_more_tuning_episodes(tmp_path: Path) -> None:
@@ -268,4 +367,6 @@ def test_a_report_of_an_empty_storage_says_so(tmp_path: Path) -> None:
     storage = f"sqlite:///{tmp_path / 'empty.db'}"
     with pytest.raises(ValueError, match="holds no study"):
         tuning_report(storage, tmp_path)
-    assert np.isfinite(budget_ms("pendulum"))
+    with pytest.raises(ValueError, match=r"holds no study named \['pendulum-s1'\]"):
+        tuning_report(storage, tmp_path, studies=["pendulum-s1"])
+    assert list(tmp_path.glob("*.png")) == []  # nothing half-written

@@ -91,3 +91,33 @@ def test_evaluate_summarises_with_the_risk_measures() -> None:
 def test_the_episode_cost_is_the_numeric_cost_of_the_trajectory() -> None:
     cost = QuadraticCost([1.0, 2.0], [3.0], [0.0, 0.0])
     assert float(cost.running([1.0, 2.0], [3.0])) == 1.0 + 8.0 + 27.0
+
+
+class Timed:
+    """A controller whose info reports a known solve time per call (none on every third)."""
+
+    def __init__(self):
+        self.calls = 0
+
+    def reset(self, seed=None):
+        self.calls = 0
+
+    def act(self, state):
+        self.calls += 1
+        if self.calls % 3 == 0:
+            return np.zeros(1), None
+        return np.array([0.1 * self.calls]), type("Info", (), {"solve_time": 1e-3 * self.calls})()
+
+
+def test_the_solve_times_and_planned_controls_are_the_controllers() -> None:
+    model = DoubleIntegrator(dim=1)
+    cost = QuadraticCost([1.0, 1.0], [1.0], [0.0, 0.0])
+    trajectory = simulate(
+        model, Timed(), cost, np.zeros(2), 7, rng=np.random.default_rng(0), control_noise=[0.5]
+    )
+    expected = [1e-3 * k if k % 3 else np.nan for k in range(1, 8)]
+    np.testing.assert_array_equal(trajectory.solve_times, expected)
+    planned = [0.1 * k if k % 3 else 0.0 for k in range(1, 8)]
+    np.testing.assert_array_equal(trajectory.planned_controls[:, 0], planned)
+    # The plant's noise is on top of the plan: the applied controls differ from it.
+    assert np.abs(trajectory.controls[:, 0] - planned).min() > 0

@@ -1,5 +1,8 @@
 """The contract checks catch broken implementations (they can fail)."""
 
+import re
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -298,3 +301,101 @@ def test_failure_messages_name_the_class() -> None:
     with pytest.raises(AssertionError, match=r"^Anonymous: ") as caught:
         check_sampling_distribution(Anonymous(np.zeros(2)), rng=rng())
     assert "0x" not in str(caught.value)
+
+
+# -- errors raised by the checked code become AssertionErrors ----------------
+
+
+class PowerShape(ShapeFunction):
+    """``1 / (1 + r - r_min)^2``: overflows for risks spanning 1e308."""
+
+    def _weights(self, values):
+        return 1.0 / (1.0 + values - values.min()) ** 2
+
+
+class MeanPlusStd(RiskMeasure):
+    """The weighted mean plus a tenth of the standard deviation: ``inf - inf`` on +inf costs."""
+
+    def _evaluate(self, costs, weights):
+        w = np.full(costs.shape[1], 1.0 / costs.shape[1]) if weights is None else weights
+        mean = costs @ w
+        return mean + 0.1 * np.sqrt(((costs - mean[:, None]) ** 2) @ w)
+
+
+class RefusesWeights(RiskMeasure):
+    """The mean, but raises on weights (a TypeError from user code)."""
+
+    def _evaluate(self, costs, weights):
+        if weights is not None:
+            raise TypeError("weights are not supported")
+        return costs.mean(axis=1)
+
+
+class TypeErrorOnNaN(RiskMeasure):
+    """Bypasses the base class's validation and raises TypeError for NaN."""
+
+    def __call__(self, costs, weights=None):
+        if np.isnan(np.asarray(costs)).any():
+            raise TypeError("no NaN here")
+        return super().__call__(costs, weights)
+
+    def _evaluate(self, costs, weights):
+        return Expectation()._evaluate(costs, weights)
+
+
+class BrokenStatistics(UnitNormal):
+    """Its sufficient statistics raise (an IndexError from user code)."""
+
+    def _sufficient_statistics(self, eta):
+        return eta[:, self.dim + 5]
+
+
+def test_a_floating_point_error_in_a_shape_function_names_the_property() -> None:
+    with pytest.raises(AssertionError) as caught:
+        check_shape_function(PowerShape(), rng=rng())
+    message = str(caught.value)
+    assert message.startswith("PowerShape: raised FloatingPointError (overflow encountered in")
+    assert "while checking that risks spanning 1e-300..1e308 give finite weights" in message
+    assert "on risks of shape (50,) from -1e300 to 1.7e308" in message
+    assert isinstance(caught.value.__cause__, FloatingPointError)
+
+
+def test_a_floating_point_error_in_a_risk_measure_names_the_property() -> None:
+    with pytest.raises(AssertionError) as caught:
+        check_risk_measure(MeanPlusStd(), rng=rng())
+    message = str(caught.value)
+    assert message.startswith(
+        "MeanPlusStd: raised FloatingPointError (invalid value encountered in subtract)"
+    )
+    assert "while checking that +inf costs (diverged rollouts) give no NaN" in message
+    assert "every cost of row 1 +inf" in message
+    assert isinstance(caught.value.__cause__, FloatingPointError)
+
+
+def test_any_exception_of_the_checked_code_becomes_an_assertion_error() -> None:
+    with pytest.raises(AssertionError, match=r"^RefusesWeights: raised TypeError \(weights are "):
+        check_risk_measure(RefusesWeights(), rng=rng())
+    with pytest.raises(AssertionError, match=r"TypeError \(no NaN here\) for NaN costs") as caught:
+        check_risk_measure(TypeErrorOnNaN(), rng=rng())
+    assert isinstance(caught.value.__cause__, TypeError)
+    broken = r"^BrokenStatistics\(dim=2\): raised IndexError"
+    with pytest.raises(AssertionError, match=broken) as caught:
+        check_sampling_distribution(BrokenStatistics(np.zeros(2)), rng=rng())
+    assert "while checking the moments of T(eta)" in str(caught.value)
+    assert isinstance(caught.value.__cause__, IndexError)
+
+
+def test_the_contract_failures_themselves_are_not_wrapped() -> None:
+    with pytest.raises(AssertionError, match=r"^NanOnInf: gave NaN for \+inf costs$") as caught:
+        check_risk_measure(NanOnInf(), rng=rng())
+    assert caught.value.__cause__ is None
+
+
+def test_the_contracts_module_has_no_control_characters() -> None:
+    import rs3kit.testing.contracts as contracts
+
+    source = Path(contracts.__file__).read_bytes()
+    assert not re.search(rb"[\x00-\x08\x0b-\x1f]", source)
+    doc = check_sampling_distribution.__doc__ or ""
+    assert r":math:`\theta`" in doc
+    assert r":math:`\alpha F^{-1} g`" in doc
