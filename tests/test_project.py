@@ -61,7 +61,9 @@ def test_ci_runs_the_readme_commands_verbatim_without_torch_then_what_needs_torc
 
 
 def test_ci_names_only_files_that_exist() -> None:
-    text = (ROOT / ".ci" / "run").read_text()
+    # The build outputs that it removes (rm -rf ...) need not exist on a clean checkout.
+    lines = (ROOT / ".ci" / "run").read_text().splitlines()
+    text = "\n".join(line for line in lines if not line.lstrip().startswith("rm "))
     named = set(re.findall(r"\b(?:tests|docs|rs3kit|\.ci)/[\w/.]+\.(?:py|toml|rst|md)\b", text))
     named |= set(re.findall(r"\b\w+\.(?:py|toml|md)\b", text)) - {p.split("/")[-1] for p in named}
     for path in named:
