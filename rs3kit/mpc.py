@@ -213,8 +213,10 @@ class ActInfo:
     iterations : int
         Search iterations run (0 when not solved).
     risk : float
-        The risk of the plan on the last iteration's scenarios (NaN when
-        not solved).
+        The risk measure of the plan ``plan_`` (the averaged search mean,
+        whose first control is the one returned) on the last iteration's
+        scenarios; without common random numbers, on the first candidate's
+        noise (NaN when not solved).
     solve_time : float
         Wall time of the call in seconds.
     violation_risk : float

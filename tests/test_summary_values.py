@@ -113,12 +113,10 @@ def _independent_costs(out: Path) -> list[float]:
 
 
 def _timing(trajectories: list[Trajectory]) -> dict[str, float]:
-    """The step-time figures a summary may give, in milliseconds, from the recorded solve times."""
-    every = [s for t in trajectories for s in t.solve_times.tolist()]
+    """The step-time figures a summary gives, in milliseconds, from the recorded solve times."""
     warm = [s for t in trajectories for s in t.solve_times[1:].tolist()]  # each first is cold
     first = [float(t.solve_times[0]) for t in trajectories]
     return {
-        "ms_per_step": 1e3 * math.fsum(every) / len(every),
         "warm_step_ms": 1e3 * math.fsum(warm) / len(warm),
         "warm_step_median_ms": 1e3 * statistics.median(warm),
         "first_step_ms": 1e3 * math.fsum(first) / len(first),
@@ -179,9 +177,8 @@ def test_summary_json_is_recomputed_from_the_episodes(run) -> None:
     change = reference_mean([reference_smoothness(t.planned_controls) for t in trajectories])
     assert summary["smoothness"] == pytest.approx(change, rel=1e-12)
     timing = _timing(trajectories)
-    given = [name for name in timing if name in summary]
-    assert given, "summary.json gives no step time"
-    for name in given:
+    assert "ms_per_step" not in summary
+    for name in timing:
         assert summary[name] == pytest.approx(timing[name], rel=1e-12), name
     times = [s for t in trajectories for s in t.solve_times.tolist()]
     assert len(times) == EPISODES * STEPS
@@ -199,7 +196,7 @@ def test_the_printed_row_is_the_recomputed_figures(run) -> None:
         r"mean|VaR \S+|CVaR \S+|upright|\|du\||ms/step|warm ms|wall s", lines[header]
     )
     assert labels[:5] == ["mean", "VaR 0.8", "CVaR 0.8", "upright", "|du|"]
-    assert labels[5] in ("ms/step", "warm ms")
+    assert labels[5] == "warm ms"
     assert labels[6:] == ["wall s"]
     mean, var, cvar, upright, du, ms, wall = lines[header + 1].split()
     hold = min(10, STEPS + 1)
@@ -213,12 +210,12 @@ def test_the_printed_row_is_the_recomputed_figures(run) -> None:
     smooth = reference_mean([reference_smoothness(t.planned_controls) for t in trajectories])
     assert du == f"{smooth:.2f}"
     timing = _timing(trajectories)
-    assert ms == f"{timing['ms_per_step' if labels[5] == 'ms/step' else 'warm_step_ms']:.1f}"
+    assert ms == f"{timing['warm_step_ms']:.1f}"
     summary = json.loads((out / "summary.json").read_text())
     assert wall == f"{summary['wall_time_s']:.1f}"
     first = re.search(r"the first took (\S+) ms", printed)
-    if first is not None:
-        assert first.group(1) == f"{timing['first_step_ms']:.0f}"
+    assert first is not None, "the run does not say what its first (cold) solve took"
+    assert first.group(1) == f"{timing['first_step_ms']:.0f}"
     assert "CVaR(0.8)" in lines[0]
     assert f"{EPISODES} episodes of {STEPS} steps from seed {SEED}" in lines[0]
 
