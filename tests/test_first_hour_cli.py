@@ -357,20 +357,6 @@ def test_loading_a_file_that_is_no_archive_names_the_file(tmp_path) -> None:
 # --------------------------------------------------------------------------
 
 
-@pytest.fixture
-def saved(monkeypatch):
-    """The matplotlib figures saved during the test."""
-    from matplotlib.figure import Figure
-
-    figures = []
-    original = Figure.savefig
-
-    def record(self, *args, **kwargs):
-        figures.append(self)
-        return original(self, *args, **kwargs)
-
-    monkeypatch.setattr(Figure, "savefig", record)
-    return figures
 
 
 def test_angle_panels_start_every_episode_at_the_same_point(tmp_path, saved) -> None:

@@ -19,7 +19,6 @@ matplotlib.use("Agg")
 import numpy as np
 import pytest
 from matplotlib.collections import PolyCollection
-from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 from scipy import optimize, stats
 
@@ -34,18 +33,6 @@ from rs3kit.sim import Trajectory
 PNG = b"\x89PNG\r\n\x1a\n"
 
 
-@pytest.fixture
-def saved(monkeypatch):
-    """The figures saved during the test, in order."""
-    figures = []
-    original = Figure.savefig
-
-    def record(self, *args, **kwargs):
-        figures.append(self)
-        return original(self, *args, **kwargs)
-
-    monkeypatch.setattr(Figure, "savefig", record)
-    return figures
 
 
 def _only_figure(saved):
