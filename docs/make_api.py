@@ -29,6 +29,7 @@ MODULES = {
     "rs3kit.policies": "Policies",
     "rs3kit.scenarios": "Scenario sources",
     "rs3kit.mpc": "The controller",
+    "rs3kit.feedback": "Closed-loop scenario prediction",
     "rs3kit.estimation": "Estimation",
     "rs3kit.sim": "Closed-loop simulation",
     "rs3kit.envs": "Gymnasium environments",

@@ -10,6 +10,7 @@ __all__ = [
     "ShapeError",
     "StepSizeWarning",
     "StoreWarning",
+    "TailWarning",
 ]
 
 
@@ -78,4 +79,14 @@ class StoreWarning(UserWarning):
     in ``done/`` that does not parse or does not match its task (truncated,
     foreign, or written by another rs3kit version): the file is moved to
     ``quarantine/`` and its task runs again.
+    """
+
+
+class TailWarning(UserWarning):
+    """A CVaR estimated over so few scenarios that its tail holds fewer than two.
+
+    ``CVaR(gamma)`` over ``M`` equally likely scenarios averages the worst
+    ``(1 - gamma) M`` of them; below two it is (close to) the single worst
+    one, a noisy objective that the search drives down on exactly the
+    scenarios it sees. Raised by :class:`~rs3kit.RS3Controller`.
     """

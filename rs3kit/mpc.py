@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
@@ -22,19 +23,23 @@ from rs3kit.compile import (
     ConstrainedRollout,
     IterationDraw,
     KernelIteration,
+    RecordingRollout,
     Rollout,
     TorchDraw,
     TorchIteration,
     TorchRollout,
+    Tube,
     compile_rollout,
     kernel_iteration,
 )
 from rs3kit.costs.base import Cost
 from rs3kit.dynamics.base import Dynamics
-from rs3kit.exceptions import ShapeError
+from rs3kit.exceptions import ShapeError, TailWarning
+from rs3kit.feedback import AncillaryLQR
 from rs3kit.policies.base import Policy
 from rs3kit.risk.base import RiskMeasure
 from rs3kit.risk.constraint import RiskConstraint
+from rs3kit.risk.measures import CVaR
 from rs3kit.sampling.base import SamplingDistribution, TimeIndexedDistribution, shift_blocks
 from rs3kit.scenarios import GaussianNoiseScenarios, ScenarioSource
 from rs3kit.search import (
@@ -127,6 +132,16 @@ class RS3Config:
     torch_compile : {"none", "step", "rollout", "graph"}, default "none"
         The torch backend's ``torch.compile`` mode (see
         :class:`~rs3kit.compile.TorchRollout`).
+    evaluation_scenarios : int, default 64
+        Fresh scenarios drawn after every solve to measure the plan on: the
+        risk in :class:`ActInfo`, and with a
+        :class:`~rs3kit.risk.RiskConstraint` the ``h`` that moves its
+        multiplier. The scenarios the search optimised on make the plan look
+        better than it is (with ``M = 8``, CVaR 0.9 is the single worst
+        scenario, and the search has pushed exactly that one down); these
+        come from a generator of their own (spawned from the seed), so the
+        search draws the same numbers with any count. ``0`` measures on the
+        last iteration's scenarios instead (in sample, biased low).
 
     Examples
     --------
@@ -153,6 +168,7 @@ class RS3Config:
     device: str = "cpu"
     dtype: str = "float64"
     torch_compile: str = "none"
+    evaluation_scenarios: int = 64
 
     def __post_init__(self) -> None:
         """Validate the settings (the search ones as :class:`SearchConfig` does)."""
@@ -166,6 +182,7 @@ class RS3Config:
         if self.first_iterations is not None:
             check_positive_int(self.first_iterations, "first_iterations")
         check_positive_int(self.seed, "seed", minimum=0)
+        check_positive_int(self.evaluation_scenarios, "evaluation_scenarios", minimum=0)
         choices = {
             "backend": ("auto", "c", "numpy", "torch"),
             "dtype": ("float64", "float32"),
@@ -214,15 +231,17 @@ class ActInfo:
         Search iterations run (0 when not solved).
     risk : float
         The risk measure of the plan ``plan_`` (the averaged search mean,
-        whose first control is the one returned) on the last iteration's
-        scenarios; without common random numbers, on the first candidate's
-        noise (NaN when not solved).
+        whose first control is the one returned) on
+        ``config.evaluation_scenarios`` fresh scenarios (out of sample; with
+        ``evaluation_scenarios=0``, on the last iteration's, and without
+        common random numbers on the first candidate's noise); NaN when not
+        solved.
     solve_time : float
         Wall time of the call in seconds.
     violation_risk : float
         With a :class:`~rs3kit.risk.RiskConstraint`: the plan's
         :math:`h = \mathrm{CVaR}_\beta` of its worst constraint violation on
-        the last iteration's scenarios (``<= 0``: the constraint holds); NaN
+        the same scenarios as ``risk`` (``<= 0``: the constraint holds); NaN
         otherwise or when not solved.
     multiplier : float
         With a risk constraint: its multiplier after this solve; NaN otherwise.
@@ -286,13 +305,28 @@ class RS3Controller:
         Bound the CVaR of each trajectory's worst constraint violation (the
         cost must declare constraints): every candidate's risk gets the
         augmented-Lagrangian term of its violation risk, and the multiplier
-        is updated after every solve from the plan's (reset per episode).
+        is updated after every solve from the plan's, measured on fresh
+        scenarios (``config.evaluation_scenarios``; reset per episode).
+    feedback : AncillaryLQR, optional
+        Predict the scenarios in closed loop: each runs under an LQR
+        feedback around its candidate's nominal trajectory, the gains
+        computed along the plan at every solve (:mod:`rs3kit.feedback`).
+        The rollout must take a :class:`~rs3kit.compile.Tube` (every
+        built-in does) and the scenario source define its
+        :meth:`~rs3kit.scenarios.ScenarioSource.nominal`.
+
+    Warns
+    -----
+    TailWarning
+        When ``(1 - gamma) M < 2`` for a CVaR (or a risk constraint's level):
+        its estimate over the ``M`` scenarios rests on less than two of them.
 
     Raises
     ------
     TypeError
-        If a component is not of its kind, or a time-indexed policy comes
-        with a distribution that cannot shift.
+        If a component is not of its kind, a time-indexed policy comes
+        with a distribution that cannot shift, or ``feedback`` is given with
+        a rollout that takes no tube.
     ShapeError
         If the dimensions of the model, policy, distribution or rollout
         disagree.
@@ -338,6 +372,7 @@ class RS3Controller:
         rollout: Rollout | None = None,
         callback: Callable[[SearchIteration], None] | None = None,
         constraint: RiskConstraint | None = None,
+        feedback: AncillaryLQR | None = None,
     ) -> None:
         self.config = RS3Config() if config is None else config
         for name, value, kind in (
@@ -429,6 +464,9 @@ class RS3Controller:
         self.rollout = rollout
         self.callback = callback
         self.constraint = _checked_constraint(constraint, rollout)
+        self.feedback = feedback
+        self._lqr_weights = _checked_feedback(feedback, rollout, dynamics, cost)
+        _warn_small_tail(risk, self.constraint, self.config)
         self._kernel: KernelIteration | TorchIteration | None = None
         moves = policy.shift_parameters(distribution.location, 0) is not None
         if moves and not policy.time_indexed:
@@ -452,6 +490,7 @@ class RS3Controller:
                 # The kernel's weights see the risks only: with a constraint
                 # the loop weights the augmented values.
                 shape=shape if constraint is None else None,
+                tube=feedback is not None,
             )
         search = self.config.search
         first = self.config.first_iterations
@@ -483,7 +522,9 @@ class RS3Controller:
         self._solves = 0
         self._elites = np.empty((0, self.policy.dim))
         self.multiplier_ = float("nan") if self.constraint is None else self.constraint.multiplier
-        self._rng = np.random.default_rng(self.config.seed if seed is None else seed)
+        chosen = self.config.seed if seed is None else seed
+        self._rng = np.random.default_rng(chosen)
+        self._evaluation_rng = np.random.default_rng(_evaluation_seed(chosen))
 
     def act(self, state: ArrayLike) -> tuple[FloatArray, ActInfo]:
         """The control to apply now.
@@ -533,14 +574,15 @@ class RS3Controller:
     def _solve(self, x: FloatArray) -> tuple[int, float, float]:
         """Run the search from ``x``; store the plan; return iterations, risk and its ``h``."""
         search = self._search_configs[self._solves == 0]
+        tube = self._tube(x)
         # The last iteration's scenarios (x0, params, weights, and what gives
-        # its noise: read once, after the loop), to score the plan.
+        # its noise: read once, after the loop), to score the plan in sample.
         drawn: list[tuple[FloatArray, FloatArray, FloatArray | None, Callable[[], FloatArray]]]
         drawn = []
         if self._kernel is not None:
-            draw = self._kernel_draw(x, drawn)
+            draw = self._kernel_draw(x, drawn, tube)
         else:
-            draw = self._numpy_draw(x, drawn)
+            draw = self._numpy_draw(x, drawn, tube)
         result = search_loop(
             self.distribution_,
             draw,
@@ -555,21 +597,54 @@ class RS3Controller:
         self.distribution_ = result.averaged
         self.plan_ = result.averaged.mean.copy()
         self._solves += 1
-        x0, params, weights, last_noise = drawn[0]
-        noise = last_noise()
-        if noise.ndim == 4:
-            noise = noise[0]
+        if self.config.evaluation_scenarios:
+            fresh = self.scenarios.sample(
+                x, self.config.evaluation_scenarios, self.horizon, rng=self._evaluation_rng
+            )
+            x0, params, weights, noise = fresh.x0, fresh.params, fresh.weights, fresh.noise
+        else:
+            x0, params, weights, last_noise = drawn[0]
+            noise = last_noise()
+            if noise.ndim == 4:
+                noise = noise[0]
+        risk, h = self._measure(x0, params, weights, noise, tube)
+        if self.constraint is not None:
+            self.multiplier_ = self.constraint.next_multiplier(self.multiplier_, h)
+        return search.n_iterations, risk, h
+
+    def _measure(
+        self,
+        x0: FloatArray,
+        params: FloatArray,
+        weights: FloatArray | None,
+        noise: FloatArray,
+        tube: Tube | None,
+    ) -> tuple[float, float]:
+        """The plan's risk and violation risk ``h`` (NaN without a constraint) on scenarios."""
+        plan = self._plan()[None]
         if self._kernel is not None:
-            risks, violations = self._kernel.evaluate(self.plan_[None], x0, params, weights, noise)
+            risks, violations = self._kernel.evaluate(plan, x0, params, weights, noise, tube)
             risk = float(risks[0])
         else:
-            plan_costs, violations = self._costs(x0, params, self.plan_[None], noise)
+            plan_costs, violations = self._costs(x0, params, plan, noise, tube)
             risk = float(self.risk(plan_costs, weights)[0])
         h = float("nan")
         if self.constraint is not None:
             h = float(self.constraint.violation_risk(violations, weights)[0])
-            self.multiplier_ = self.constraint.next_multiplier(self.multiplier_, h)
-        return search.n_iterations, risk, h
+        return risk, h
+
+    def _tube(self, x: FloatArray) -> Tube | None:
+        """The solve's closed-loop prediction: LQR gains along the current plan's nominal run."""
+        if self.feedback is None or self._lqr_weights is None:
+            return None
+        x0, params = self.scenarios.nominal(x)
+        blocks = self.policy.blocks(self.distribution_.mean[None])
+        recording: RecordingRollout = self.rollout  # type: ignore[assignment]
+        nominal = recording.trajectories(x0[None], params[None], blocks, None)
+        states, controls = nominal.states[0, 0], nominal.controls[0, 0]
+        if not (np.isfinite(states).all() and np.isfinite(controls).all()):
+            return Tube(np.zeros((self.horizon, self.dynamics.nu, self.dynamics.nx)), x0, params)
+        return self.feedback.tube(self.dynamics, self._lqr_weights, states, controls, params)
 
     def _warm_start(self, steps: int) -> None:
         """Move the distribution and the carried elites ``steps`` steps on (the paper's shift).
@@ -595,14 +670,20 @@ class RS3Controller:
             self._elites = np.stack(moved)  # type: ignore[arg-type]
 
     def _costs(
-        self, x0: FloatArray, params: FloatArray, eta: FloatArray, noise: FloatArray
+        self,
+        x0: FloatArray,
+        params: FloatArray,
+        eta: FloatArray,
+        noise: FloatArray,
+        tube: Tube | None = None,
     ) -> tuple[FloatArray, FloatArray | None]:
         """Costs ``(N, M)`` of candidates, and their violations when constrained."""
         blocks = self.policy.blocks(eta)
+        extra = {} if tube is None else {"tube": tube}
         if self.constraint is None:
-            return self.rollout(x0, params, blocks, noise), None
+            return self.rollout(x0, params, blocks, noise, **extra), None
         constrained: ConstrainedRollout = self.rollout  # type: ignore[assignment]
-        return constrained.costs_and_violations(x0, params, blocks, noise)
+        return constrained.costs_and_violations(x0, params, blocks, noise, **extra)
 
     def _constrained(
         self, risks: FloatArray, violations: FloatArray | None, weights: FloatArray | None
@@ -613,7 +694,7 @@ class RS3Controller:
         h = self.constraint.violation_risk(violations, weights)
         return risks + self.constraint.augmented(h, self.multiplier_)
 
-    def _numpy_draw(self, x: FloatArray, drawn: list) -> _Draw:
+    def _numpy_draw(self, x: FloatArray, drawn: list, tube: Tube | None) -> _Draw:
         """Draw with numpy: the distribution's sampler, the source's scenarios, the rollout."""
         config = self.config
 
@@ -630,13 +711,15 @@ class RS3Controller:
             )
             noise = scenarios.noise
             drawn[:] = [(scenarios.x0, scenarios.params, scenarios.weights, lambda: noise)]
-            costs, violations = self._costs(scenarios.x0, scenarios.params, eta, scenarios.noise)
+            costs, violations = self._costs(
+                scenarios.x0, scenarios.params, eta, scenarios.noise, tube
+            )
             risks = self.risk(costs, scenarios.weights)
             return eta, self._constrained(risks, violations, scenarios.weights), None
 
         return draw
 
-    def _kernel_draw(self, x: FloatArray, drawn: list) -> _Draw:
+    def _kernel_draw(self, x: FloatArray, drawn: list, tube: Tube | None) -> _Draw:
         """Draw in the kernel: only the initial conditions come from numpy."""
         config = self.config
         kernel: KernelIteration | TorchIteration = self._kernel  # type: ignore[assignment]
@@ -655,6 +738,7 @@ class RS3Controller:
                 include_mean=config.include_mean,
                 rng=self._rng,
                 carried=carried,
+                tube=tube,
             )
             drawn[:] = [(x0, params, weights, lambda: _plan_noise(result))]
             if self.constraint is not None:
@@ -670,6 +754,55 @@ def _plan_noise(draw: IterationDraw | TorchDraw) -> FloatArray:
     if isinstance(draw, TorchDraw):
         return draw.shared_noise()  # only that part leaves the device
     return draw.noise if draw.noise.ndim == 3 else draw.noise[0]
+
+
+def _evaluation_seed(seed: int | np.random.SeedSequence) -> np.random.SeedSequence:
+    """The seed of the evaluation scenarios' generator: a child of ``seed`` no one else uses."""
+    base = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+    return np.random.SeedSequence(base.entropy, spawn_key=(*base.spawn_key, 0x65_76_61_6C))
+
+
+def _warn_small_tail(
+    risk: RiskMeasure, constraint: RiskConstraint | None, config: RS3Config
+) -> None:
+    """Warn where a CVaR over the scenarios rests on fewer than two of them."""
+    levels = []
+    if isinstance(risk, CVaR):
+        levels.append(("risk=CVaR", risk.gamma))
+    if constraint is not None:
+        levels.append(("the constraint's CVaR", constraint.level))
+    for what, level in levels:
+        counts = ((config.n_scenarios, "n_scenarios"),)
+        if config.evaluation_scenarios:
+            counts += ((config.evaluation_scenarios, "evaluation_scenarios"),)
+        for count, name in counts:
+            tail = (1.0 - level) * count
+            if tail < 2.0 - 1e-9:
+                enough = int(np.ceil(2.0 / (1.0 - level) - 1e-9))
+                message = (
+                    f"{what}({level:g}) over {name}={count} scenarios averages the worst "
+                    f"{tail:.2g} of them (below 2: close to their maximum, a noisy estimate); "
+                    f"{name} >= {enough} puts two in the tail"
+                )
+                warnings.warn(message, TailWarning, stacklevel=3)
+
+
+def _checked_feedback(
+    feedback: AncillaryLQR | None, rollout: Rollout, dynamics: Dynamics, cost: Cost
+) -> tuple[FloatArray, FloatArray, FloatArray] | None:
+    """The LQR weights of ``feedback``, checked against a rollout that must take a tube."""
+    if feedback is None:
+        return None
+    if not isinstance(feedback, AncillaryLQR):
+        message = f"feedback must be an AncillaryLQR, got {type(feedback).__name__}"
+        raise TypeError(message)
+    if not getattr(rollout, "accepts_tube", False) or not isinstance(rollout, RecordingRollout):
+        message = (
+            "feedback needs a rollout that predicts in closed loop (takes tube= and records "
+            f"trajectories, as every built-in does), got {type(rollout).__name__}"
+        )
+        raise TypeError(message)
+    return feedback.weights(dynamics, cost)
 
 
 def _checked_constraint(

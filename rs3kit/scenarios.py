@@ -105,6 +105,38 @@ class ScenarioSource(ABC):
             The scenarios.
         """
 
+    def nominal(self, state: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """The scenario-free start: where closed-loop prediction centres its tube.
+
+        :class:`~rs3kit.feedback.AncillaryLQR` rolls each candidate out from
+        here, without noise, and feeds the scenarios' deviations from that
+        nominal trajectory back. The built-in sources return the state (or
+        the belief's mean) and their parameters' mean; a source of your own
+        implements this to use closed-loop prediction.
+
+        Parameters
+        ----------
+        state : ndarray of shape (nx,)
+            The current state (estimate).
+
+        Returns
+        -------
+        x0 : ndarray of shape (nx,)
+            The nominal initial state.
+        params : ndarray of shape (n_params,)
+            The nominal model parameters.
+
+        Raises
+        ------
+        NotImplementedError
+            For a source that does not define its nominal scenario.
+        """
+        message = (
+            f"{type(self).__name__} does not define its nominal scenario: implement "
+            "nominal(state) -> (x0 (nx,), params (n_params,)) for closed-loop prediction"
+        )
+        raise NotImplementedError(message)
+
 
 def _noise(
     std: FloatArray, m: int, horizon: int, rng: np.random.Generator, n_candidates: int | None
@@ -188,13 +220,18 @@ class GaussianNoiseScenarios(ScenarioSource):
         return Scenarios(x0=x0, params=params, noise=noise, weights=weights)
 
 
+def _state(state: ArrayLike) -> FloatArray:
+    """The checked state ``(nx,)`` (a copy)."""
+    known = as_array(state, "state", ndim=1, shape=(None,))
+    check_finite(known, "state")
+    return known.copy()
+
+
 def _known_state(state: ArrayLike, n_scenarios: int, rng: np.random.Generator) -> FloatArray:
     """The checked state repeated for ``M`` scenarios ``(M, nx)`` (``rng`` checked too)."""
     check_rng(rng)
     m = check_positive_int(n_scenarios, "n_scenarios")
-    known = as_array(state, "state", ndim=1, shape=(None,))
-    check_finite(known, "state")
-    return np.repeat(known[None, :], m, axis=0)
+    return np.repeat(_state(state)[None, :], m, axis=0)
 
 
 class ControlNoise(GaussianNoiseScenarios):
@@ -255,6 +292,23 @@ class ControlNoise(GaussianNoiseScenarios):
         if rows is None:  # the same M on every call of a controller: made once
             rows = self._params_rows[m] = np.broadcast_to(self.params, (m, self.params.shape[0]))
         return x0, rows, None
+
+    def nominal(self, state: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """The state and the given parameters (see :meth:`ScenarioSource.nominal`).
+
+        Parameters
+        ----------
+        state : ndarray of shape (nx,)
+            The current state.
+
+        Returns
+        -------
+        x0 : ndarray of shape (nx,)
+            ``state``.
+        params : ndarray of shape (n_params,)
+            ``params``.
+        """
+        return _state(state), self.params.copy()
 
 
 class ParameterScenarios(GaussianNoiseScenarios):
@@ -326,6 +380,23 @@ class ParameterScenarios(GaussianNoiseScenarios):
         z = rng.standard_normal((x0.shape[0], self.params.shape[0]))
         return x0, self.params + self.parameter_std * z, None
 
+    def nominal(self, state: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """The state and the prior's mean (see :meth:`ScenarioSource.nominal`).
+
+        Parameters
+        ----------
+        state : ndarray of shape (nx,)
+            The current state.
+
+        Returns
+        -------
+        x0 : ndarray of shape (nx,)
+            ``state``.
+        params : ndarray of shape (n_params,)
+            The prior mean ``params``.
+        """
+        return _state(state), self.params.copy()
+
 
 class BeliefScenarios(GaussianNoiseScenarios):
     """Scenarios from an estimator's current belief: the paper's adaptive loop.
@@ -394,3 +465,22 @@ class BeliefScenarios(GaussianNoiseScenarios):
         m = check_positive_int(n_scenarios, "n_scenarios")
         x0, params = self.estimator.belief.sample(m, rng=rng)
         return x0, params, None
+
+    def nominal(self, state: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """The belief's mean state and parameters (see :meth:`ScenarioSource.nominal`).
+
+        Parameters
+        ----------
+        state : ndarray of shape (nx,)
+            The current state estimate (unused: the belief's mean is the nominal).
+
+        Returns
+        -------
+        x0 : ndarray of shape (nx,)
+            The mean state.
+        params : ndarray of shape (n_params,)
+            The parameters with the estimated ones at their mean.
+        """
+        belief = self.estimator.belief
+        x0, params = belief.split(belief.mean[None])
+        return x0[0], params[0]

@@ -1,7 +1,8 @@
-"""``ActInfo.risk``: the risk of a fresh rollout of the plan on the last iteration's scenarios.
+"""``ActInfo.risk``: the risk of a fresh rollout of the plan, out of sample or in sample.
 
-:class:`~rs3kit.ActInfo` documents ``risk`` as "the risk of the plan on the
-last iteration's scenarios". The plan is the controller's ``plan_`` (the
+:class:`~rs3kit.ActInfo` documents ``risk`` as the risk of the plan on
+``evaluation_scenarios`` fresh scenarios drawn after the search, or, with
+``evaluation_scenarios=0``, on the last iteration's. The plan is the controller's ``plan_`` (the
 Polyak-averaged mean, whose first block is the control it returns). Here a
 scenario source records the initial states, parameters and weights it draws
 (and, on the numpy path, the noise), a spy records the noise the compiled
@@ -172,12 +173,14 @@ MEASURES = {"cvar": CVaR(0.8), "mean": Expectation(), "worst": WorstCase()}
 @pytest.mark.parametrize("kernel", [True, False], ids=["kernel", "numpy"])
 @pytest.mark.parametrize("weighted", [False, True], ids=["uniform", "weighted"])
 @pytest.mark.parametrize("measure", list(MEASURES))
-def test_the_risk_is_the_measure_of_the_plan_rolled_out_on_the_last_scenarios(
+def test_in_sample_the_risk_is_the_measure_of_the_plan_rolled_out_on_the_last_scenarios(
     kernel: bool, weighted: bool, measure: str
 ) -> None:
     source = RecordingScenarios(1.5, weighted=weighted)
     seen: list = []
-    controller = _controller(MEASURES[measure], source, kernel_sampling=kernel, polyak_from=0.4)
+    controller = _controller(
+        MEASURES[measure], source, kernel_sampling=kernel, polyak_from=0.4, evaluation_scenarios=0
+    )
     controller.callback = seen.append
     assert (controller._kernel is not None) == kernel
     spy = None
@@ -212,9 +215,57 @@ def test_the_risk_is_the_measure_of_the_plan_rolled_out_on_the_last_scenarios(
         state = np.array([np.pi - 0.3 * (solve + 1), 0.5])
 
 
+@pytest.mark.parametrize("kernel", [True, False], ids=["kernel", "numpy"])
+@pytest.mark.parametrize("weighted", [False, True], ids=["uniform", "weighted"])
+def test_the_risk_is_measured_on_fresh_scenarios_drawn_after_the_search(
+    kernel: bool, weighted: bool
+) -> None:
+    source = RecordingScenarios(1.5, weighted=weighted)
+    controller = _controller(CVaR(0.8), source, kernel_sampling=kernel, evaluation_scenarios=40)
+    state = np.array([np.pi, 0.0])
+    for iterations in (5, 3):
+        before = len(source.initial)
+        _, info = controller.act(state)
+        assert info.iterations == iterations
+        assert len(source.initial) - before == iterations + 1  # the search's, then the fresh
+        x0, params, weights = source.initial[-1]
+        noise = source.noise[-1]
+        assert x0.shape == (40, 2)
+        assert noise.shape == (40, HORIZON, 1)
+        plan = controller.plan_
+        expected = reference_cvar(_plan_costs(plan, x0, params, noise), 0.8, weights)
+        assert info.risk == pytest.approx(expected, rel=1e-9)
+        last_x0, _last_params, _last_weights = source.initial[-2]  # the last iteration's
+        assert last_x0.shape == (SCENARIOS, 2)
+        state = np.array([np.pi - 0.3, 0.5])
+
+
+@pytest.mark.parametrize("kernel", [True, False], ids=["kernel", "numpy"])
+def test_the_fresh_scenarios_leave_the_search_as_it_was(kernel: bool) -> None:
+    plans = []
+    for count in (0, 64):
+        source = RecordingScenarios(1.5, weighted=False)
+        controller = _controller(
+            CVaR(0.8), source, kernel_sampling=kernel, evaluation_scenarios=count
+        )
+        state, plan = np.array([np.pi, 0.0]), []
+        for _ in range(3):
+            control, _ = controller.act(state)
+            plan.append(controller.plan_.copy())
+            state = Pendulum().step(state, control)
+        plans.append(np.array(plan))
+    assert np.array_equal(plans[0], plans[1])  # their own generator: the same search
+
+
 def test_without_common_random_numbers_the_plan_is_scored_on_the_first_candidates_noise() -> None:
     source = RecordingScenarios(1.5, weighted=True)
-    controller = _controller(CVaR(0.8), source, kernel_sampling=False, common_random_numbers=False)
+    controller = _controller(
+        CVaR(0.8),
+        source,
+        kernel_sampling=False,
+        common_random_numbers=False,
+        evaluation_scenarios=0,
+    )
     _, info = controller.act(np.array([np.pi, 0.0]))
     x0, params, weights = source.initial[-1]
     noise = source.noise[-1]
@@ -273,10 +324,11 @@ def test_the_search_weighs_each_candidate_by_the_measure_of_its_costs(kernel: bo
         spy = controller.rollout = RolloutSpy(controller.rollout)
     controller.act(np.array([np.pi, 0.0]))
     if not kernel:
-        candidates = spy.costs[:-1]  # the last call scores the plan
-        assert spy.costs[-1].shape == (1, SCENARIOS)
+        candidates = spy.costs[:-1]  # the last call scores the plan, on fresh scenarios
+        assert spy.costs[-1].shape == (1, controller.config.evaluation_scenarios)
     assert len(candidates) == len(seen) == 5
-    for costs, (_, _, weights), iteration in zip(candidates, source.initial, seen, strict=True):
+    searched = source.initial[:-1]  # the last draw: the fresh scenarios of the plan's risk
+    for costs, (_, _, weights), iteration in zip(candidates, searched, seen, strict=True):
         assert costs.shape == (32, SCENARIOS)
         risks = [reference_cvar(row.tolist(), 0.8, weights) for row in costs]
         assert iteration.best_risk == pytest.approx(min(risks), rel=1e-12)
@@ -293,14 +345,21 @@ def test_the_solve_time_is_the_wall_time_of_the_call() -> None:
         assert 0.0 < info.solve_time <= around
 
 
+@pytest.mark.parametrize("evaluation", [0, 48], ids=["in-sample", "fresh"])
 @pytest.mark.parametrize("kernel", [True, False], ids=["kernel", "numpy"])
 @pytest.mark.parametrize("weighted", [False, True], ids=["uniform", "weighted"])
-def test_the_violation_risk_and_multiplier_are_the_plans_on_the_last_scenarios(
-    kernel: bool, weighted: bool
+def test_the_violation_risk_and_multiplier_are_the_plans_on_the_scored_scenarios(
+    kernel: bool, weighted: bool, evaluation: int
 ) -> None:
     source = RecordingScenarios(1.5, weighted=weighted)
     constraint = RiskConstraint(level=0.7, penalty=50.0, multiplier=0.5)
-    controller = _controller(CVaR(0.8), source, constraint=constraint, kernel_sampling=kernel)
+    controller = _controller(
+        CVaR(0.8),
+        source,
+        constraint=constraint,
+        kernel_sampling=kernel,
+        evaluation_scenarios=evaluation,
+    )
     assert (controller._kernel is not None) == kernel
     spy = None
     if kernel:
@@ -310,7 +369,8 @@ def test_the_violation_risk_and_multiplier_are_the_plans_on_the_last_scenarios(
     for solve in range(3):
         _, info = controller.act(state)
         x0, params, weights = source.initial[-1]
-        noise = spy.noise[-1] if spy is not None else source.noise[-1]
+        noise = spy.noise[-1] if spy is not None and not evaluation else source.noise[-1]
+        assert x0.shape[0] == noise.shape[0] == (evaluation or SCENARIOS)
         costs, worst = _rollout(controller.plan_, x0, params, noise)
         h = reference_cvar(worst, 0.7, weights)
         assert info.violation_risk == pytest.approx(h, rel=1e-9, abs=1e-12), solve

@@ -232,8 +232,14 @@ def _rollouts() -> list[object]:
     return found
 
 
-def _parameters(function: object) -> list[str]:
-    return [name for name in inspect.signature(function).parameters if name != "self"]  # type: ignore[arg-type]
+def _parameters(function: object, kind: str = "positional") -> list[str]:
+    """The parameters a caller may pass positionally (or only by keyword)."""
+    keyword = inspect.Parameter.KEYWORD_ONLY
+    return [
+        name
+        for name, parameter in inspect.signature(function).parameters.items()  # type: ignore[arg-type]
+        if name != "self" and (parameter.kind == keyword) == (kind == "keyword")
+    ]
 
 
 def test_the_protocols_and_every_rollout_name_the_arguments_alike() -> None:
@@ -246,6 +252,8 @@ def test_the_protocols_and_every_rollout_name_the_arguments_alike() -> None:
         assert _parameters(reference) == ["x0", "params", "blocks", "noise"], method
         for cls in classes:
             assert _parameters(getattr(cls, method)) == _parameters(reference), (cls, method)
+            # Beyond the protocol, every built-in predicts in closed loop on request.
+            assert _parameters(getattr(cls, method), "keyword") == ["tube"], (cls, method)
     from rs3kit.compile.numpy_backend import numpy_rollout
 
     assert _parameters(numpy_rollout)[2:5] == ["x0", "params", "blocks"]

@@ -15,12 +15,21 @@ noise, the rollouts and the built-in risks. :func:`step_function` gives the
 CasADi function of a model's step, for Jacobians. With
 ``backend="torch"`` the same programs run as torch code on a CPU or a GPU
 (:class:`TorchRollout`), and :class:`TorchIteration` runs the search
-iteration on that device; torch is imported only when one is made.
+iteration on that device; torch is imported only when one is made. Every
+built-in rollout also predicts scenarios in closed loop under a
+:class:`Tube`: an ancillary feedback around each candidate's nominal
+trajectory.
 """
 
 from rs3kit.compile.graph import step_function
 from rs3kit.compile.iteration import IterationDraw, KernelIteration, kernel_iteration, normal_box
-from rs3kit.compile.protocol import ConstrainedRollout, RecordingRollout, Rollout, RolloutResult
+from rs3kit.compile.protocol import (
+    ConstrainedRollout,
+    RecordingRollout,
+    Rollout,
+    RolloutResult,
+    Tube,
+)
 from rs3kit.compile.rollout import CompiledRollout, CompiledStep, compile_rollout, compile_step
 from rs3kit.compile.stepped import SteppedRollout
 from rs3kit.compile.torch_backend import COMPILE_MODES, TorchRollout
@@ -40,6 +49,7 @@ __all__ = [
     "TorchDraw",
     "TorchIteration",
     "TorchRollout",
+    "Tube",
     "compile_rollout",
     "compile_step",
     "kernel_iteration",

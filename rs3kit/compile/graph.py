@@ -369,6 +369,7 @@ def rollout_programs(
     policy: SymbolicPolicy | None = None,
     *,
     noise_model: str = "clipped",
+    feedback: bool = False,
 ) -> tuple[Program, Program]:
     """The stage and terminal programs of a closed-loop rollout.
 
@@ -383,12 +384,19 @@ def rollout_programs(
     noise_model : {"clipped", "unclipped"}, default "clipped"
         Where the noise enters: the applied control is
         ``u = clip(pi(x, eta_t) + w)`` or ``u = clip(pi(x, eta_t)) + w``.
+    feedback : bool, default False
+        Add the ancillary feedback of closed-loop scenario prediction
+        (:class:`~rs3kit.compile.Tube`): the planned control becomes
+        ``pi(x, eta_t) + K_t (x - xbar_t)``, with two more inputs.
 
     Returns
     -------
     stage : Program
         Inputs ``(x, eta_t, w, p)`` -- state, the policy's parameters at this
-        step, additive noise, parameters; outputs ``(x_next, l, u, g)`` with
+        step, additive noise, parameters -- and with ``feedback`` also
+        ``(K_t, xbar_t)``: the gain ``(nu, nx)`` row-major (entry ``i * nx +
+        j`` is ``K_t[i, j]``) and the nominal state ``(nx,)``; outputs
+        ``(x_next, l, u, g)`` with
         the applied control ``u``, the stage cost ``l(x, u)`` and the
         constraints ``g(x_next, u)`` of the state reached
         ``(n_constraints,)``.
@@ -408,6 +416,13 @@ def rollout_programs(
     if planned.shape != (dynamics.nu, 1):
         message = f"the policy's control must be an SX column of {dynamics.nu}, got {planned.shape}"
         raise ShapeError(message)
+    inputs = [x, v, w, p]
+    if feedback:
+        gain = ca.SX.sym("k", dynamics.nu * dynamics.nx)
+        nominal = ca.SX.sym("xbar", dynamics.nx)
+        matrix = ca.reshape(gain, dynamics.nx, dynamics.nu).T  # row-major (nu, nx)
+        planned = planned + ca.mtimes(matrix, x - nominal)
+        inputs += [gain, nominal]
     lower, upper = dynamics.control_lower, dynamics.control_upper
     if check_noise_model(noise_model) == "clipped":
         applied = _clip(planned + w, lower, upper)
@@ -433,8 +448,6 @@ def rollout_programs(
             f"(n_constraints, 1) = ({n_constraints}, 1), got {constraints.shape}"
         )
         raise ShapeError(message)
-    stage = _function(
-        "stage", [x, v, w, p], [x_next, running, applied, ca.densify(constraints)]
-    )
+    stage = _function("stage", inputs, [x_next, running, applied, ca.densify(constraints)])
     final = _function("terminal", [x, p], [terminal])
     return Program.from_function(stage), Program.from_function(final)

@@ -38,6 +38,7 @@ from numpy.typing import NDArray
 
 from rs3kit._quantile import CUMULATIVE_WEIGHT_TOL, _rank
 from rs3kit._validation import check_std
+from rs3kit.compile.protocol import Tube
 from rs3kit.compile.rollout import CompiledRollout, _threads
 from rs3kit.exceptions import ShapeError
 from rs3kit.risk.base import RiskMeasure
@@ -169,6 +170,13 @@ class _Workspace:
         self.noise = np.empty(noise_shape)
         self.costs = np.empty((n, m))
         self.violations = np.empty((n, m, n_constraints))
+        horizon, nu = noise_shape[-2:]
+        # The tube's inputs (gain, nominal x0 and params) and the nominal states.
+        self.tube = np.zeros(horizon * nu * nx + nx + n_params)
+        self.gain = self.tube[: horizon * nu * nx].reshape(horizon, nu, nx)
+        self.nominal_x0 = self.tube[horizon * nu * nx : horizon * nu * nx + nx]
+        self.nominal_params = self.tube[horizon * nu * nx + nx :]
+        self.nominal = np.empty((n, horizon + 1, nx))
         self.risks = np.empty(n)
         self.moments = np.empty((2, dim))
         self.weights = np.empty(n)
@@ -192,7 +200,26 @@ class _Workspace:
             "violations": self.violations.ctypes.data if n_constraints else None,
             "mean": self.moments.ctypes.data,
             "variance": self.moments.ctypes.data + dim * step,
+            "gain": self.tube.ctypes.data,
+            "nominal_x0": self.tube.ctypes.data + self.gain.size * step,
+            "nominal_params": self.tube.ctypes.data + (self.gain.size + nx) * step,
+            "nominal": self.nominal.ctypes.data,
         }
+
+    def set_tube(self, tube: Tube | None) -> tuple[int | None, ...]:
+        """Copy a tube's arrays in; the four kernel arguments (``NULL`` without one)."""
+        if tube is None:
+            return (None, None, None, None)
+        self.gain[:] = tube.gains
+        self.nominal_x0[:] = tube.x0
+        self.nominal_params[:] = tube.params
+        address = self.address
+        return (
+            address["gain"],
+            address["nominal_x0"],
+            address["nominal_params"],
+            address["nominal"],
+        )
 
 
 class KernelIteration:
@@ -219,6 +246,11 @@ class KernelIteration:
         The search's shape function: an :class:`~rs3kit.shape.Exponential`
         (exact type) is applied in the kernel too, under uniform scenario
         weights; others are left to the search loop.
+    tube : bool, default False
+        Predict the scenarios in closed loop: every call then takes a
+        :class:`~rs3kit.compile.Tube` and rolls each candidate's nominal
+        trajectory first, in the same kernel call (the kernel with the
+        tube's feedback, built on first use).
     """
 
     def __init__(
@@ -229,11 +261,15 @@ class KernelIteration:
         *,
         per_candidate: bool,
         shape: ShapeFunction | None = None,
+        tube: bool = False,
     ) -> None:
         library = rollout._library
         if library is None:
             message = "a KernelIteration needs a rollout with the C backend"
             raise ValueError(message)
+        self.tube = bool(tube)
+        if self.tube:
+            library = rollout.tube_library
         kernel = library.rs3_iteration
         kernel.restype = ctypes.c_int
         pointer = ctypes.c_void_p
@@ -259,6 +295,7 @@ class KernelIteration:
             pointer,
             pointer,
             pointer,
+            *([pointer] * 4),  # the tube: gain, nominal x0 and params, nominal states
         ]
         self._kernel = kernel
         self._kappa = float(shape.kappa) if type(shape) is Exponential else 0.0
@@ -277,6 +314,7 @@ class KernelIteration:
             ctypes.c_double,
             pointer,
             pointer,
+            *([pointer] * 4),  # the tube
         ]
         self._evaluate = evaluate
         moments = library.rs3_truncnorm_moments
@@ -373,6 +411,7 @@ class KernelIteration:
         include_mean: bool,
         rng: np.random.Generator,
         carried: FloatArray | None = None,
+        tube: Tube | None = None,
     ) -> IterationDraw:
         """Run one iteration.
 
@@ -395,6 +434,9 @@ class KernelIteration:
         carried : ndarray of shape (E, D), optional
             Candidates that take the next rows (after the mean), as
             :func:`~rs3kit.search.candidates` places them.
+        tube : Tube, optional
+            Closed-loop scenario prediction; required when the iteration was
+            made with ``tube=True``, refused otherwise.
 
         Returns
         -------
@@ -405,6 +447,8 @@ class KernelIteration:
         ------
         TypeError
             If the distribution is not one the kernel samples.
+        ValueError
+            If ``tube`` is missing or unexpected.
         """
         box = normal_box(distribution)
         if box is None:
@@ -413,6 +457,7 @@ class KernelIteration:
         m = x0.shape[0]
         work = self._workspace(n, m, distribution.dim)
         self._set_scenarios(work, x0, params)
+        tube_pointers = work.set_tube(self._checked_tube(tube))
         for row, values in zip(work.box, box, strict=True):
             row[:] = values
         self._cache_moments(distribution, work)
@@ -463,7 +508,9 @@ class KernelIteration:
             address["weights"],
             address["weighted"],
             address["violations"],
+            *tube_pointers,
         )
+        _check_status(overflowed)
         risks = self._finish(work, code, weights, overflowed)
         return IterationDraw(
             eta=work.eta,
@@ -481,6 +528,7 @@ class KernelIteration:
         params: FloatArray,
         weights: FloatArray | None,
         noise: FloatArray,
+        tube: Tube | None = None,
     ) -> FloatArray:
         """The risks of given candidates on given scenarios (a plan after a solve).
 
@@ -496,13 +544,15 @@ class KernelIteration:
             Scenario probabilities.
         noise : ndarray of shape (M, T, nu) or (N, M, T, nu)
             The control noise, shared or per candidate.
+        tube : Tube, optional
+            Closed-loop scenario prediction (as for :meth:`__call__`).
 
         Returns
         -------
         ndarray of shape (N,)
             The risks (a new array).
         """
-        return self.evaluate(eta, x0, params, weights, noise)[0]
+        return self.evaluate(eta, x0, params, weights, noise, tube)[0]
 
     def evaluate(
         self,
@@ -511,6 +561,7 @@ class KernelIteration:
         params: FloatArray,
         weights: FloatArray | None,
         noise: FloatArray,
+        tube: Tube | None = None,
     ) -> tuple[FloatArray, FloatArray]:
         """The risks and constraint violations of given candidates on given scenarios.
 
@@ -526,6 +577,8 @@ class KernelIteration:
             Scenario probabilities.
         noise : ndarray of shape (M, T, nu) or (N, M, T, nu)
             The control noise, shared or per candidate.
+        tube : Tube, optional
+            Closed-loop scenario prediction (as for :meth:`__call__`).
 
         Returns
         -------
@@ -539,6 +592,7 @@ class KernelIteration:
         work = self._workspace(n, m, dim)
         work.eta[:] = eta
         self._set_scenarios(work, x0, params)
+        tube_pointers = work.set_tube(self._checked_tube(tube))
         noise_c = np.ascontiguousarray(noise, dtype=np.float64)
         code = self._risk_code if weights is None and m <= _KERNEL_RISK_MAX_SCENARIOS else 0
         address = work.address
@@ -560,9 +614,21 @@ class KernelIteration:
             self._gamma,
             address["risks"],
             address["violations"],
+            *tube_pointers,
         )
+        _check_status(overflowed)
         risks = self._finish(work, code, weights, overflowed).copy()
         return risks, work.violations.copy()
+
+    def _checked_tube(self, tube: Tube | None) -> Tube | None:
+        """``tube`` checked: given exactly when the iteration was made with one."""
+        if self.tube and tube is None:
+            message = "this KernelIteration predicts in closed loop (tube=True): give a tube"
+            raise ValueError(message)
+        if not self.tube and tube is not None:
+            message = "a tube was given to a KernelIteration made with tube=False"
+            raise ValueError(message)
+        return self.rollout._checked_tube(tube)
 
     def _set_scenarios(self, work: _Workspace, x0: FloatArray, params: FloatArray) -> None:
         """Copy the scenarios into the workspace, checking them as a rollout does.
@@ -603,6 +669,16 @@ class KernelIteration:
         return risks
 
 
+def _check_status(status: int) -> None:
+    """Raise for the kernel's negative return codes (see ``rs3_evaluate``)."""
+    if status == -1:  # pragma: no cover - the Python side checks the tube first
+        message = "the kernel and the tube disagree (a kernel built with or without it)"
+        raise RuntimeError(message)
+    if status < -1:
+        message = "the kernel could not allocate the tube's nominal trajectories"
+        raise MemoryError(message)
+
+
 def kernel_iteration(
     rollout: object,
     distribution: SamplingDistribution,
@@ -611,6 +687,7 @@ def kernel_iteration(
     *,
     per_candidate: bool,
     shape: ShapeFunction | None = None,
+    tube: bool = False,
 ) -> KernelIteration | TorchIteration | None:
     """The kernel iteration for these components, or ``None`` if one is not supported.
 
@@ -635,6 +712,9 @@ def kernel_iteration(
     shape : ShapeFunction, optional
         The shape function (an :class:`~rs3kit.shape.Exponential` is applied
         in the kernel).
+    tube : bool, default False
+        Closed-loop scenario prediction: the iteration takes a
+        :class:`~rs3kit.compile.Tube` at every call.
 
     Returns
     -------
@@ -655,4 +735,6 @@ def kernel_iteration(
         return None  # the runtime and rs3_iteration are float64
     if noise_std is None or normal_box(distribution) is None:
         return None
-    return KernelIteration(rollout, risk, noise_std, per_candidate=per_candidate, shape=shape)
+    return KernelIteration(
+        rollout, risk, noise_std, per_candidate=per_candidate, shape=shape, tube=tube
+    )

@@ -94,6 +94,7 @@ def numpy_rollout(
     *,
     shared_noise: bool,
     record: bool,
+    feedback: tuple[FloatArray, FloatArray] | None = None,
 ) -> tuple[FloatArray, FloatArray | None, FloatArray | None, FloatArray]:
     """Roll out ``N x M`` trajectories.
 
@@ -114,6 +115,9 @@ def numpy_rollout(
         Whether ``noise`` is ``(M, T, nu)`` (shared by all candidates).
     record : bool
         Whether to return the states and applied controls.
+    feedback : tuple of ndarray of shapes (T, nu, nx) and (N, T + 1, nx), optional
+        The tube's gains and each candidate's nominal states, for a stage
+        program built with ``feedback=True`` (its inputs 4 and 5).
 
     Returns
     -------
@@ -134,7 +138,7 @@ def numpy_rollout(
     size = n * m
     x = np.broadcast_to(x0, (n, m, nx)).reshape(size, nx)
     p = np.ascontiguousarray(np.broadcast_to(params, (n, m, params.shape[1])).reshape(size, -1))
-    constant = stage.constant_in_loop((0, 1, 2))
+    constant = stage.constant_in_loop((0, 1, 2, 4, 5))
     hoisted: dict[int, FloatArray] | None = None
     total = np.zeros(size)
     worst = np.full((size, len(stage.outputs[3])), -np.inf)
@@ -145,7 +149,12 @@ def numpy_rollout(
     for t in range(horizon):
         v = np.repeat(blocks[:, t], m, axis=0)
         w = np.tile(noise[:, t], (n, 1)) if shared_noise else noise[:, :, t].reshape(size, nu)
-        (x, running, u, limits), values = evaluate(stage, [x, v, w, p], hoisted)
+        inputs = [x, v, w, p]
+        if feedback is not None:
+            gains, nominal = feedback
+            gain = np.broadcast_to(gains[t].reshape(1, -1), (size, gains[t].size))
+            inputs += [gain, np.repeat(nominal[:, t], m, axis=0)]
+        (x, running, u, limits), values = evaluate(stage, inputs, hoisted)
         if hoisted is None:
             hoisted = {i: values[i] for i, c in enumerate(constant) if c}
         with np.errstate(all="ignore"):

@@ -8,7 +8,10 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["ConstrainedRollout", "RecordingRollout", "Rollout", "RolloutResult"]
+from rs3kit._validation import as_array, check_finite
+from rs3kit.exceptions import ShapeError
+
+__all__ = ["ConstrainedRollout", "RecordingRollout", "Rollout", "RolloutResult", "Tube"]
 
 FloatArray = NDArray[np.float64]
 
@@ -34,6 +37,93 @@ class RolloutResult:
     states: FloatArray
     controls: FloatArray
     violations: FloatArray
+
+
+@dataclass(frozen=True)
+class Tube:
+    r"""The ancillary feedback of closed-loop scenario prediction, for one solve.
+
+    With a tube, a rollout first rolls every candidate out once without
+    uncertainty, from ``x0`` with ``params`` and no noise: its *nominal*
+    trajectory :math:`\bar x^{(n)}_t`. Then each scenario runs the
+    candidate's law with a feedback on its deviation from that nominal,
+
+    .. math:: u_t = \mathrm{clip}\big(\pi(x_t, \eta_t)
+              + K_t (x_t - \bar x^{(n)}_t) + w_t\big)
+
+    (or ``clip(...) + w_t`` for unclipped noise), so the scenarios spread as
+    the re-planned closed loop would, not as an open-loop plan does. The
+    gains are shared by the candidates (:func:`rs3kit.feedback.lqr_gains`
+    computes them along the current plan); ``K_t = 0`` is the plain rollout.
+
+    Parameters
+    ----------
+    gains : array_like of shape (T, nu, nx)
+        The feedback gain of each step.
+    x0 : array_like of shape (nx,)
+        The nominal initial state.
+    params : array_like of shape (n_params,)
+        The nominal model parameters.
+
+    Raises
+    ------
+    ShapeError
+        If the arrays' ranks or sizes disagree.
+    ValueError
+        If an entry is not finite.
+    """
+
+    gains: FloatArray
+    x0: FloatArray
+    params: FloatArray
+
+    def __post_init__(self) -> None:
+        """Store the arrays as read-only, C-contiguous float64, checked."""
+        gains = as_array(self.gains, "gains", ndim=3, shape=(None, None, None))
+        horizon, nu, nx = gains.shape
+        x0 = as_array(self.x0, "x0", ndim=1, shape=(nx,))
+        params = as_array(self.params, "params", ndim=1, shape=(None,), min_size=0)
+        for name, array in (("gains", gains), ("x0", x0), ("params", params)):
+            check_finite(array, name)
+            frozen = np.ascontiguousarray(array, dtype=np.float64).copy()
+            frozen.setflags(write=False)
+            object.__setattr__(self, name, frozen)
+        if horizon < 1 or nu < 1:
+            message = f"gains must have shape (T, nu, nx) with T, nu >= 1, got {gains.shape}"
+            raise ShapeError(message)
+
+    @property
+    def horizon(self) -> int:
+        """``T``, the number of gains."""
+        return int(self.gains.shape[0])
+
+    def check(self, horizon: int, nx: int, nu: int, n_params: int) -> Tube:
+        """Check this tube against a rollout's dimensions.
+
+        Parameters
+        ----------
+        horizon, nx, nu, n_params : int
+            The rollout's ``T`` and its model's dimensions.
+
+        Returns
+        -------
+        Tube
+            ``self``.
+
+        Raises
+        ------
+        ShapeError
+            If a dimension differs.
+        """
+        expected = ((horizon, nu, nx), (nx,), (n_params,))
+        actual = (self.gains.shape, self.x0.shape, self.params.shape)
+        if actual != expected:
+            message = (
+                f"the tube's gains, x0 and params must have shapes (T, nu, nx) = {expected[0]}, "
+                f"(nx,) = {expected[1]} and (n_params,) = {expected[2]}, got {actual}"
+            )
+            raise ShapeError(message)
+        return self
 
 
 @runtime_checkable

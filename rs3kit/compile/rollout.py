@@ -6,6 +6,7 @@ import ctypes
 import os
 import warnings
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from typing import Literal
 
 import numpy as np
@@ -29,7 +30,7 @@ from rs3kit.compile.build import (
 from rs3kit.compile.codegen import rollout_source, step_source
 from rs3kit.compile.graph import Program, rollout_programs, step_program
 from rs3kit.compile.numpy_backend import numpy_rollout, numpy_step
-from rs3kit.compile.protocol import RecordingRollout, RolloutResult
+from rs3kit.compile.protocol import RecordingRollout, RolloutResult, Tube
 from rs3kit.costs.base import Cost
 from rs3kit.costs.symbolic import SymbolicCost
 from rs3kit.dynamics.base import Dynamics
@@ -79,6 +80,23 @@ def _threads(work: int, requested: int | None) -> int:
         cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
         limit = max(1, cores or 1)
     return max(1, min(limit, work // _PARALLEL_MIN_WORK))
+
+
+def _rollout_kernel(library: ctypes.CDLL) -> Callable[..., int]:
+    """The library's ``rs3_rollout`` with its argument types (see :func:`rollout_source`)."""
+    kernel = library.rs3_rollout
+    kernel.restype = ctypes.c_int
+    pointer = ctypes.c_void_p
+    kernel.argtypes = [
+        *([ctypes.c_long] * 3),
+        ctypes.c_int,
+        *([pointer] * 4),
+        ctypes.c_long,
+        ctypes.c_long,
+        *([pointer] * 6),
+        ctypes.c_long,
+    ]
+    return kernel  # type: ignore[no-any-return]
 
 
 def _resolve_backend(backend: Backend, build: object) -> tuple[str, object]:
@@ -216,6 +234,9 @@ class BatchedRollout(ABC):
         )
         return x0_array, params_array, np.ascontiguousarray(blocks_array), noise_array
 
+    #: The rollout takes ``tube=`` (closed-loop scenario prediction, :class:`Tube`).
+    accepts_tube = True
+
     @abstractmethod
     def _run(
         self,
@@ -225,12 +246,47 @@ class BatchedRollout(ABC):
         noise: ArrayLike | None,
         *,
         record: bool,
+        tube: Tube | None = None,
     ) -> tuple[FloatArray, FloatArray | None, FloatArray | None, FloatArray]:
         """Validate and run; return costs, when recording states and controls, and violations.
 
         The violations are ``(N, M, n_constraints)``: each trajectory's worst
         value of each of the cost's constraints (``+inf`` if it diverged).
+        With a ``tube`` the scenarios run under its feedback around each
+        candidate's nominal trajectory (:meth:`nominal_states`).
         """
+
+    def nominal_states(self, blocks: ArrayLike, tube: Tube) -> FloatArray:
+        """Each candidate's nominal trajectory: from the tube's ``x0`` and ``params``, no noise.
+
+        Parameters
+        ----------
+        blocks : array_like of shape (N, T, block_size)
+            Each candidate's policy parameters.
+        tube : Tube
+            The nominal initial state and parameters (its gains are not used:
+            the nominal run has no deviation to feed back).
+
+        Returns
+        -------
+        ndarray of shape (N, T + 1, nx)
+            The states, C-contiguous.
+        """
+        tube = self._checked_tube(tube)
+        states = self._run(tube.x0[None], tube.params[None], blocks, None, record=True)[1]
+        if states is None:  # pragma: no cover - every backend records
+            message = "the backend did not record the nominal trajectories"
+            raise RuntimeError(message)
+        return np.ascontiguousarray(states[:, 0])
+
+    def _checked_tube(self, tube: Tube | None) -> Tube | None:
+        """``tube`` checked against this rollout's dimensions (``None`` passes)."""
+        if tube is None:
+            return None
+        if not isinstance(tube, Tube):
+            message = f"tube must be a Tube, got {type(tube).__name__}"
+            raise TypeError(message)
+        return tube.check(self.horizon, self.nx, self.nu, self.dynamics.n_params)
 
     def __call__(
         self,
@@ -238,6 +294,8 @@ class BatchedRollout(ABC):
         params: ArrayLike | None,
         blocks: ArrayLike,
         noise: ArrayLike | None = None,
+        *,
+        tube: Tube | None = None,
     ) -> FloatArray:
         """Trajectory costs of every candidate in every scenario.
 
@@ -254,6 +312,10 @@ class BatchedRollout(ABC):
         noise : array_like of shape (M, T, nu) or (N, M, T, nu), optional
             Additive control noise: shared by all candidates (common random
             numbers) or one per candidate and scenario. None: no noise.
+        tube : Tube, optional
+            Closed-loop scenario prediction: every scenario runs under the
+            tube's feedback around its candidate's nominal trajectory,
+            ``u_t = clip(pi(x_t, eta_t) + K_t (x_t - xbar_t) + w_t)``.
 
         Returns
         -------
@@ -269,7 +331,7 @@ class BatchedRollout(ABC):
         ValueError
             If an input holds NaN or inf.
         """
-        return self._run(x0, params, blocks, noise, record=False)[0]
+        return self._run(x0, params, blocks, noise, record=False, tube=tube)[0]
 
     @property
     def n_constraints(self) -> int:
@@ -282,6 +344,8 @@ class BatchedRollout(ABC):
         params: ArrayLike | None,
         blocks: ArrayLike,
         noise: ArrayLike | None = None,
+        *,
+        tube: Tube | None = None,
     ) -> tuple[FloatArray, FloatArray]:
         r"""Trajectory costs and the worst value of each constraint along each trajectory.
 
@@ -295,6 +359,8 @@ class BatchedRollout(ABC):
             Each candidate's policy parameters (see :meth:`__call__`).
         noise : array_like of shape (M, T, nu) or (N, M, T, nu), optional
             Additive control noise (see :meth:`__call__`).
+        tube : Tube, optional
+            Closed-loop scenario prediction (see :meth:`__call__`).
 
         Returns
         -------
@@ -305,7 +371,7 @@ class BatchedRollout(ABC):
             constraints (positive: violated somewhere); ``+inf`` where the
             trajectory diverged.
         """
-        costs, _, _, violations = self._run(x0, params, blocks, noise, record=False)
+        costs, _, _, violations = self._run(x0, params, blocks, noise, record=False, tube=tube)
         return costs, violations
 
     def trajectories(
@@ -314,6 +380,8 @@ class BatchedRollout(ABC):
         params: ArrayLike | None,
         blocks: ArrayLike,
         noise: ArrayLike | None = None,
+        *,
+        tube: Tube | None = None,
     ) -> RolloutResult:
         """Costs, states and applied controls of every rollout.
 
@@ -327,6 +395,8 @@ class BatchedRollout(ABC):
             Each candidate's policy parameters (see :meth:`__call__`).
         noise : array_like of shape (M, T, nu) or (N, M, T, nu), optional
             Additive control noise (see :meth:`__call__`).
+        tube : Tube, optional
+            Closed-loop scenario prediction (see :meth:`__call__`).
 
         Returns
         -------
@@ -335,7 +405,9 @@ class BatchedRollout(ABC):
             controls ``(N, M, T, nu)`` and the constraints' worst values
             ``(N, M, n_constraints)``.
         """
-        costs, states, applied, violations = self._run(x0, params, blocks, noise, record=True)
+        costs, states, applied, violations = self._run(
+            x0, params, blocks, noise, record=True, tube=tube
+        )
         if states is None or applied is None:
             message = "the backend did not record the trajectories"
             raise RuntimeError(message)
@@ -373,6 +445,10 @@ class CompiledRollout(BatchedRollout):
         trajectories returned as float64).
     noise_model : {"clipped", "unclipped"}, default "clipped"
         Where the noise enters the stage program (see :func:`compile_rollout`).
+    tube_build : callable, optional
+        Returns the stage program with the tube's feedback and, on the C
+        backend, its library (:func:`compile_rollout` passes one); called
+        on the first rollout with a :class:`~rs3kit.compile.Tube`.
 
     Attributes
     ----------
@@ -394,8 +470,11 @@ class CompiledRollout(BatchedRollout):
         policy: SymbolicPolicy | None = None,
         dtype: str = "float64",
         noise_model: str = "clipped",
+        tube_build: Callable[[], tuple[Program, ctypes.CDLL | None]] | None = None,
     ) -> None:
         self.noise_model = noise_model
+        self._tube_build = tube_build
+        self._tube: tuple[Program, Callable[..., int] | None, ctypes.CDLL | None] | None = None
         self.dynamics = dynamics
         self.cost = cost
         self.horizon = horizon
@@ -409,21 +488,26 @@ class CompiledRollout(BatchedRollout):
         self._terminal = terminal
         self.instructions = len(stage.nodes)
         self._library = library
-        self._kernel = None
-        if library is not None:
-            kernel = library.rs3_rollout
-            kernel.restype = ctypes.c_int
-            kernel.argtypes = [
-                ctypes.c_long,
-                ctypes.c_long,
-                ctypes.c_long,
-                ctypes.c_int,
-                *([ctypes.c_void_p] * 4),
-                ctypes.c_long,
-                ctypes.c_long,
-                *([ctypes.c_void_p] * 4),
-            ]
-            self._kernel = kernel
+        self._kernel = None if library is None else _rollout_kernel(library)
+
+    @property
+    def tube_library(self) -> ctypes.CDLL | None:
+        """The C library with the tube's feedback compiled in (built on first use; C only)."""
+        return self._tube_parts()[2]
+
+    def _tube_parts(self) -> tuple[Program, Callable[..., int] | None, ctypes.CDLL | None]:
+        """The feedback stage program and its kernel (``None`` on the numpy backend)."""
+        if self._tube is None:
+            if self._tube_build is None:
+                message = (
+                    "this CompiledRollout was made without its tube build: make it with "
+                    "compile_rollout for closed-loop scenario prediction"
+                )
+                raise ValueError(message)
+            stage, library = self._tube_build()
+            kernel = None if library is None else _rollout_kernel(library)
+            self._tube = (stage, kernel, library)  # type: ignore[assignment]
+        return self._tube  # type: ignore[return-value]
 
     def _run(
         self,
@@ -433,8 +517,10 @@ class CompiledRollout(BatchedRollout):
         noise: ArrayLike | None,
         *,
         record: bool,
+        tube: Tube | None = None,
     ) -> tuple[FloatArray, FloatArray | None, FloatArray | None, FloatArray]:
         """Run the backend; return costs, states and controls (when recording), violations."""
+        tube = self._checked_tube(tube)
         x0_c, params_c, blocks_c, noise_c = self._inputs(x0, params, blocks, noise)
         n, horizon, _ = blocks_c.shape
         nu = self.dynamics.nu
@@ -445,11 +531,16 @@ class CompiledRollout(BatchedRollout):
             strides = (0, 0)
         else:
             strides = (0, 1) if shared else (m, 1)
-        if self._kernel is None:
+        stage, kernel = self._stage, self._kernel
+        feedback: tuple[FloatArray, FloatArray] | None = None
+        if tube is not None:
+            stage, kernel, _ = self._tube_parts()
+            feedback = (tube.gains, self.nominal_states(blocks_c, tube))
+        if kernel is None:
             if noise_c.shape[0] == 1 and m > 1 and strides == (0, 0):
                 noise_c = np.broadcast_to(noise_c, (m, horizon, nu))
             return numpy_rollout(
-                self._stage,
+                stage,
                 self._terminal,
                 x0_c,
                 params_c,
@@ -457,6 +548,7 @@ class CompiledRollout(BatchedRollout):
                 noise_c,
                 shared_noise=shared,
                 record=record,
+                feedback=feedback,
             )
         real = np.dtype(self.dtype)
         if real != np.float64 and max(n * horizon * self.block, n * m * horizon * nu) >= 2**31:
@@ -466,25 +558,30 @@ class CompiledRollout(BatchedRollout):
                 "below 2**31 (split the batch or use float64)"
             )
             raise ValueError(message)
-        arrays = (x0_c, params_c, blocks_c, noise_c)
+        arrays = (x0_c, params_c, blocks_c, noise_c, *(() if feedback is None else feedback))
         inputs = [np.ascontiguousarray(a, dtype=real) for a in arrays]
         costs = np.empty((n, m), dtype=real)
         states = np.empty((n, m, horizon + 1, nx), dtype=real) if record else None
         applied = np.empty((n, m, horizon, nu), dtype=real) if record else None
         n_c = self.n_constraints
         violations = np.empty((n, m, n_c), dtype=real)
-        self._kernel(
+        kernel(
             n,
             m,
             horizon,
             _threads(n * m * horizon * self.instructions, self.num_threads),
-            *(a.ctypes.data for a in inputs),
+            *(a.ctypes.data for a in inputs[:4]),
             strides[0],
             strides[1],
             costs.ctypes.data,
             None if states is None else states.ctypes.data,
             None if applied is None else applied.ctypes.data,
             violations.ctypes.data if n_c else None,
+            *(
+                (None, None, 0)
+                if feedback is None
+                else (inputs[4].ctypes.data, inputs[5].ctypes.data, 1)
+            ),
         )
         if real != np.float64:
             costs = costs.astype(np.float64)
@@ -694,14 +791,22 @@ def compile_rollout(
         dynamics, cost, policy, noise_model=noise_model
     )
 
-    def build() -> ctypes.CDLL:
+    def build(program: Program = stage) -> ctypes.CDLL:
         vector = not strict and vector_math_available()
         source = rollout_source(
-            stage, terminal, vector_math=vector, dtype=dtype, inline_trig=not strict
+            program, terminal, vector_math=vector, dtype=dtype, inline_trig=not strict
         )
         return load_library(source, strict=strict)
 
     name, library = _resolve_backend(backend, build)
+
+    def tube_build() -> tuple[Program, ctypes.CDLL | None]:
+        """The stage program with the tube's feedback, and its C build (on the C backend)."""
+        feedback, _ = rollout_programs(  # type: ignore[arg-type]
+            dynamics, cost, policy, noise_model=noise_model, feedback=True
+        )
+        return feedback, (build(feedback) if name == "c" else None)
+
     return CompiledRollout(
         dynamics,  # type: ignore[arg-type]
         cost,  # type: ignore[arg-type]
@@ -714,6 +819,7 @@ def compile_rollout(
         policy,  # type: ignore[arg-type]
         dtype,
         noise_model,
+        tube_build,
     )
 
 

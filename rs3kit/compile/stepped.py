@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rs3kit._validation import check_finite, check_noise_model, real_array
+from rs3kit.compile.protocol import Tube
 from rs3kit.compile.rollout import BatchedRollout, CompiledStep, scenario_inputs
 from rs3kit.costs.base import Cost
 from rs3kit.dynamics.base import Dynamics
@@ -88,9 +89,7 @@ class SteppedRollout(BatchedRollout):
         """Validate the inputs, without copying broadcast policy parameters."""
         array = real_array(blocks, "blocks")
         if array.ndim != 3 or array.shape[1:] != (self.horizon, self.block):
-            message = (
-                f"blocks must have shape (N, {self.horizon}, {self.block}), got {array.shape}"
-            )
+            message = f"blocks must have shape (N, {self.horizon}, {self.block}), got {array.shape}"
             raise ShapeError(message)
         # A policy that is not time-indexed passes one block broadcast over
         # the steps (stride 0): check that block once, and keep the view.
@@ -108,9 +107,12 @@ class SteppedRollout(BatchedRollout):
         noise: ArrayLike | None,
         *,
         record: bool,
+        tube: Tube | None = None,
     ) -> tuple[FloatArray, FloatArray | None, FloatArray | None, FloatArray]:
         """Step the policy, the noise, the clip, the cost and the model through the horizon."""
+        tube = self._checked_tube(tube)
         x0_c, params_c, blocks_c, noise_c = self._inputs(x0, params, blocks, noise)
+        nominal = None if tube is None else self.nominal_states(blocks_c, tube)
         d, policy = self.dynamics, self.policy
         n, horizon = blocks_c.shape[:2]
         m = x0_c.shape[0]
@@ -132,6 +134,9 @@ class SteppedRollout(BatchedRollout):
             for t in range(horizon):
                 law = policy.act_batch(x, blocks_c[:, t])
                 planned = self._checked(law, (n, m, d.nu), policy, "act_batch")
+                if tube is not None and nominal is not None:
+                    deviation = x - nominal[:, None, t]  # (N, M, nx)
+                    planned = planned + deviation @ tube.gains[t].T
                 if noise_c is None:
                     applied = np.clip(planned, lower, upper)
                 else:

@@ -27,7 +27,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rs3kit._validation import check_noise_model
-from rs3kit.compile.graph import OPS, Program
+from rs3kit.compile.graph import OPS, Program, rollout_programs
+from rs3kit.compile.protocol import Tube
 from rs3kit.compile.rollout import BatchedRollout
 from rs3kit.costs.symbolic import SymbolicCost
 from rs3kit.dynamics.symbolic import SymbolicDynamics
@@ -392,6 +393,7 @@ def torch_rollout(
     policy: Policy | None = None,
     record: bool = False,
     compiled: bool = False,
+    feedback: tuple[Tensor, Tensor] | None = None,
 ) -> tuple[Tensor, Tensor, Tensor | None, Tensor | None]:
     """Roll out ``N x M`` trajectories in torch, on the inputs' device and dtype.
 
@@ -420,6 +422,9 @@ def torch_rollout(
         Also return the states and the applied controls.
     compiled : bool, default False
         Run the stage program's step through ``torch.compile``.
+    feedback : tuple of torch.Tensor of shapes (T, nu, nx) and (N, T + 1, nx), optional
+        The tube's gains and each candidate's nominal states, for a stage
+        program built with ``feedback=True`` (its inputs 4 and 5).
 
     Returns
     -------
@@ -467,7 +472,11 @@ def torch_rollout(
             v = _entries(planned)
         if record:
             states.append(_stacked(x, (n, m)))
-        out = body(*x, *v, *w_steps(t), *hoisted)
+        tube: list[Tensor] = []
+        if feedback is not None:
+            gains, nominal = feedback
+            tube = list(gains[t].reshape(-1)) + _entries(nominal[:, None, t])
+        out = body(*x, *v, *w_steps(t), *tube, *hoisted)
         x = list(out[:nx])
         total = total + out[nx]
         for c in range(n_c):
@@ -651,6 +660,7 @@ class TorchRollout(BatchedRollout):
         self.instructions = len(stage.nodes)
         self.torch_compile = torch_compile
         self._stage = TorchProgram(stage, fixed=(3,))
+        self._tube: TorchProgram | None = None
         self._terminal = TorchProgram(terminal)
         self._rollout: Callable[..., Any] = torch_rollout
         if torch_compile == "rollout":
@@ -694,6 +704,7 @@ class TorchRollout(BatchedRollout):
         noise: Tensor | None,
         *,
         record: bool = False,
+        feedback: tuple[Tensor, Tensor] | None = None,
     ) -> tuple[Tensor, Tensor, Tensor | None, Tensor | None]:
         """Roll out tensors already on the device, in the rollout's dtype (no checks).
 
@@ -709,6 +720,9 @@ class TorchRollout(BatchedRollout):
             Additive control noise.
         record : bool, default False
             Also return states and applied controls.
+        feedback : tuple of torch.Tensor of shapes (T, nu, nx) and (N, T + 1, nx), optional
+            Closed-loop scenario prediction: the tube's gains and each
+            candidate's nominal states (see :class:`~rs3kit.compile.Tube`).
 
         Returns
         -------
@@ -723,9 +737,13 @@ class TorchRollout(BatchedRollout):
         """
         torch = import_torch()
         law = None if self.fused else self.policy
+        stage, rollout = self._stage, self._rollout
+        if feedback is not None:
+            # Eager: the compiled and graphed rollouts are the plain stage's.
+            stage, rollout = self._tube_stage(), torch_rollout
         with torch.no_grad():
-            return self._rollout(
-                self._stage,
+            return rollout(  # type: ignore[no-any-return]
+                stage,
                 self._terminal,
                 x0,
                 params,
@@ -733,8 +751,45 @@ class TorchRollout(BatchedRollout):
                 noise,
                 policy=law,
                 record=record,
-                compiled=self._compile_step,
+                compiled=self._compile_step and feedback is None,
+                **({} if feedback is None else {"feedback": feedback}),
             )
+
+    def feedback(self, blocks: Tensor, tube: Tube | None) -> tuple[Tensor, Tensor] | None:
+        """The tube's gains and each candidate's nominal states, on the device.
+
+        Parameters
+        ----------
+        blocks : torch.Tensor of shape (N, T, block)
+            The candidates' policy parameters, on the device.
+        tube : Tube or None
+            The tube (checked against this rollout).
+
+        Returns
+        -------
+        tuple of torch.Tensor of shapes (T, nu, nx) and (N, T + 1, nx), or None
+            What :meth:`run` takes as ``feedback`` (``None`` without a tube).
+        """
+        tube = self._checked_tube(tube)
+        if tube is None:
+            return None
+        x0, params = self.tensor(tube.x0[None]), self.tensor(tube.params[None])
+        states = self.run(x0, params, blocks, None, record=True)[2]
+        return self.tensor(tube.gains), states[:, 0].contiguous()  # type: ignore[index]
+
+    def _tube_stage(self) -> TorchProgram:
+        """The stage program with the tube's feedback (made on first use)."""
+        if self._tube is None:
+            law = self.policy if self.fused else None
+            stage, _ = rollout_programs(
+                self.dynamics,  # type: ignore[arg-type]
+                self.cost,  # type: ignore[arg-type]
+                law,  # type: ignore[arg-type]
+                noise_model=self.noise_model,
+                feedback=True,
+            )
+            self._tube = TorchProgram(stage, fixed=(3,))
+        return self._tube
 
     def _run(
         self,
@@ -744,12 +799,14 @@ class TorchRollout(BatchedRollout):
         noise: ArrayLike | None,
         *,
         record: bool,
+        tube: Tube | None = None,
     ) -> tuple[FloatArray, FloatArray | None, FloatArray | None, FloatArray]:
         """Move the validated inputs to the device, roll out, bring the results back."""
         arrays = self._inputs(x0, params, blocks, noise)
         x0_t, params_t, blocks_t = (self.tensor(a) for a in arrays[:3])
         noise_t = None if arrays[3] is None else self.tensor(arrays[3])
-        outputs = self.run(x0_t, params_t, blocks_t, noise_t, record=record)
+        feedback = self.feedback(blocks_t, tube)
+        outputs = self.run(x0_t, params_t, blocks_t, noise_t, record=record, feedback=feedback)
         costs, violations, states, applied = (
             None if t is None else t.to("cpu", dtype=_float64()).numpy() for t in outputs
         )
@@ -804,7 +861,6 @@ def torch_rollout_of(
     TypeError
         If the model or the cost is not symbolic.
     """
-    from rs3kit.compile.graph import rollout_programs
     from rs3kit.policies.symbolic import SymbolicPolicy
 
     if not isinstance(dynamics, SymbolicDynamics) or not isinstance(cost, SymbolicCost):

@@ -30,6 +30,7 @@ from numpy.typing import NDArray
 from rs3kit._quantile import CUMULATIVE_WEIGHT_TOL, _rank
 from rs3kit._validation import as_array, check_finite, check_std
 from rs3kit.compile.iteration import normal_box
+from rs3kit.compile.protocol import Tube
 from rs3kit.compile.rollout import scenario_inputs
 from rs3kit.compile.torch_backend import TorchRollout, import_torch
 from rs3kit.exceptions import ShapeError
@@ -311,6 +312,7 @@ class TorchIteration:
         include_mean: bool,
         rng: np.random.Generator,
         carried: FloatArray | None = None,
+        tube: Tube | None = None,
     ) -> TorchDraw:
         """Run one iteration.
 
@@ -332,6 +334,8 @@ class TorchIteration:
             Gives the 63-bit seed of this iteration's device generator (one draw).
         carried : ndarray of shape (E, D), optional
             Candidates that take the next rows (after the mean).
+        tube : Tube, optional
+            Closed-loop scenario prediction (:class:`~rs3kit.compile.Tube`).
 
         Returns
         -------
@@ -377,7 +381,10 @@ class TorchIteration:
             device=rollout.device,
         )
         noise = noise * self._noise_std
-        costs, violations, _, _ = rollout.run(x0_t, params_t, self._blocks(eta), noise)
+        blocks = self._blocks(eta)
+        costs, violations, _, _ = rollout.run(
+            x0_t, params_t, blocks, noise, feedback=rollout.feedback(blocks, tube)
+        )
         device_risks, risks = self._risks(costs, weights)
         shape_weights = None
         if self._kappa is not None and weights is None and device_risks is not None:
@@ -392,6 +399,7 @@ class TorchIteration:
         params: FloatArray,
         weights: FloatArray | None,
         noise: FloatArray,
+        tube: Tube | None = None,
     ) -> tuple[FloatArray, FloatArray]:
         """The risks and constraint violations of given candidates on given scenarios.
 
@@ -407,6 +415,8 @@ class TorchIteration:
             Scenario probabilities.
         noise : ndarray of shape (M, T, nu) or (N, M, T, nu)
             The control noise, shared or per candidate.
+        tube : Tube, optional
+            Closed-loop scenario prediction (:class:`~rs3kit.compile.Tube`).
 
         Returns
         -------
@@ -438,8 +448,9 @@ class TorchIteration:
             raise ValueError(message)
         x0_t, params_t = self._scenarios(x0_c, params_c)
         eta_t = rollout.tensor(candidates, dtype=torch.float64)
+        blocks = self._blocks(eta_t)
         costs, violations, _, _ = rollout.run(
-            x0_t, params_t, self._blocks(eta_t), rollout.tensor(noise_c)
+            x0_t, params_t, blocks, rollout.tensor(noise_c), feedback=rollout.feedback(blocks, tube)
         )
         risks = self._risks(costs, weights)[1]
         return risks, violations.to("cpu", dtype=torch.float64).numpy()

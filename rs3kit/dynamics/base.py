@@ -290,6 +290,101 @@ class Dynamics(ABC):
         check_finite(array, name)
         return array
 
+    def jacobians(
+        self, x: ArrayLike, u: ArrayLike, params: ArrayLike | None = None
+    ) -> tuple[FloatArray, FloatArray]:
+        r"""The Jacobians of the step at a batch of points, ``A = dF/dx`` and ``B = dF/du``.
+
+        The derivative of the unclipped step ``F(x, u, p)`` (the clip's kink
+        is left out: a linearisation along a nominal trajectory whose
+        controls lie on a bound still sees the actuator's effect). Used by
+        closed-loop scenario prediction (:class:`~rs3kit.feedback.AncillaryLQR`).
+
+        Parameters
+        ----------
+        x : array_like of shape (B, nx)
+            States.
+        u : array_like of shape (B, nu)
+            Controls.
+        params : array_like of shape (B, n_params) or (n_params,), optional
+            Parameters per row, or one vector for all; the nominal ones by
+            default.
+
+        Returns
+        -------
+        A : ndarray of shape (B, nx, nx)
+            :math:`\partial x_{t+1} / \partial x_t`.
+        B : ndarray of shape (B, nx, nu)
+            :math:`\partial x_{t+1} / \partial u_t`.
+
+        Raises
+        ------
+        ShapeError
+            If a shape is wrong, or :meth:`_jacobians` returns other shapes.
+        ValueError
+            If an input is not finite.
+
+        Notes
+        -----
+        A symbolic model differentiates its CasADi expression exactly; a
+        numeric one uses central differences of :meth:`_step` (relative step
+        :math:`6 \cdot 10^{-6}`, error about :math:`10^{-10}` for a smooth
+        model) unless it overrides :meth:`_jacobians` with its own.
+        """
+        x_array = as_array(x, "x", ndim=2, shape=(None, self.nx))
+        size = x_array.shape[0]
+        u_array = as_array(u, "u", ndim=2, shape=(size, self.nu))
+        if params is None:
+            params = self.nominal_parameters
+        p_array = real_array(params, "params")
+        if p_array.shape == (self.n_params,):
+            p_array = np.broadcast_to(p_array, (size, self.n_params))
+        if p_array.shape != (size, self.n_params):
+            message = (
+                f"params must have shape ({size}, {self.n_params}) or ({self.n_params},), "
+                f"got {p_array.shape}"
+            )
+            raise ShapeError(message)
+        for name, array in (("x", x_array), ("u", u_array), ("params", p_array)):
+            check_finite(array, name)
+        a, b = self._jacobians(
+            np.ascontiguousarray(x_array),
+            np.ascontiguousarray(u_array),
+            np.ascontiguousarray(p_array),
+        )
+        a = returned_array(a, (size, self.nx, self.nx), self, "_jacobians", " (A)")
+        b = returned_array(b, (size, self.nx, self.nu), self, "_jacobians", " (B)")
+        return a, b
+
+    def _jacobians(
+        self, x: FloatArray, u: FloatArray, params: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        """Jacobians of ``_step`` at validated rows ``(B, nx), (B, nu), (B, n_params)``.
+
+        The default: central differences of :meth:`_step`, all ``2 (nx +
+        nu)`` perturbations of every row in one batched call. Override it
+        with a model's own derivatives; return ``A (B, nx, nx)`` and
+        ``B (B, nx, nu)``.
+        """
+        size, nx, nu = x.shape[0], self.nx, self.nu
+        z = np.concatenate([x, u], axis=1)  # (B, nx + nu)
+        width = nx + nu
+        h = 6e-6 * np.maximum(1.0, np.abs(z))  # (B, nx + nu)
+        offsets = np.eye(width)[:, None, :] * h[None]  # (nx + nu, B, nx + nu)
+        points = np.concatenate([z[None] + offsets, z[None] - offsets])  # (2 (nx + nu), B, .)
+        rows = points.reshape(-1, width)
+        p = np.tile(params, (2 * width, 1))
+        moved = returned_array(
+            self._step(rows[:, :nx].copy(), rows[:, nx:].copy(), p),
+            (rows.shape[0], nx),
+            self,
+            "_step",
+            " in jacobians",
+        ).reshape(2, width, size, nx)
+        slopes = (moved[0] - moved[1]) / (2.0 * h.T[:, :, None])  # (nx + nu, B, nx)
+        jacobian = np.transpose(slopes, (1, 2, 0))  # (B, nx, nx + nu)
+        return np.ascontiguousarray(jacobian[:, :, :nx]), np.ascontiguousarray(jacobian[:, :, nx:])
+
     @abstractmethod
     def _step(self, x: FloatArray, u: FloatArray, params: FloatArray) -> FloatArray:
         """Advance flattened samples: ``(B, nx), (B, nu), (B, n_params) -> (B, nx)``.

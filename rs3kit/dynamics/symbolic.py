@@ -145,6 +145,7 @@ class SymbolicDynamics(Dynamics):
             message = "semi_implicit_euler needs velocity_states (the states updated first)"
             raise ValueError(message)
         self._step_kernel: Any = None
+        self._jacobian_function: Any = None
 
     def _indices(self, indices: Sequence[int], name: str) -> tuple[int, ...]:
         """Validate distinct state indices.
@@ -280,6 +281,25 @@ class SymbolicDynamics(Dynamics):
             for i in positions:
                 new[i] = x[i] + h * rates_new[i]
         return new
+
+    def _jacobians(
+        self, x: FloatArray, u: FloatArray, params: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        """The exact Jacobians of the unclipped step, by CasADi (see :meth:`Dynamics.jacobians`)."""
+        if self._jacobian_function is None:
+            xs = ca.SX.sym("x", self.nx)
+            us = ca.SX.sym("u", self.nu)
+            ps = ca.SX.sym("p", self.n_params)
+            step = self.symbolic_step(xs, us, ps)
+            self._jacobian_function = ca.Function(
+                "jacobians", [xs, us, ps], [ca.jacobian(step, xs), ca.jacobian(step, us)]
+            )
+        size = x.shape[0]
+        mapped = self._jacobian_function.map(size)
+        a, b = mapped(x.T, u.T, params.T)  # (nx, nx B) and (nx, nu B), one block per row
+        a_rows = np.array(a).reshape(self.nx, size, self.nx).transpose(1, 0, 2)
+        b_rows = np.array(b).reshape(self.nx, size, self.nu).transpose(1, 0, 2)
+        return np.ascontiguousarray(a_rows), np.ascontiguousarray(b_rows)
 
     def _step(self, x: FloatArray, u: FloatArray, params: FloatArray) -> FloatArray:
         """Run the compiled one-step kernel (see :class:`Dynamics`)."""

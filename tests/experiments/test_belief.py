@@ -11,6 +11,7 @@ import pytest
 
 from rs3kit.cli import main
 from rs3kit.estimation import StateFeedback
+from rs3kit.exceptions import TailWarning
 from rs3kit.experiments import make_controller, pendulum_setup
 from rs3kit.experiments.belief import BELIEF_SETUPS, run_belief_episode
 from rs3kit.scenarios import BeliefScenarios
@@ -97,6 +98,7 @@ def test_adaptive_pendulum_learns_the_mass_and_beats_the_wrong_prior() -> None:
     for seed in (2000, 2001, 2002):
         with warnings.catch_warnings():
             warnings.simplefilter("error")  # the filter must not degenerate
+            warnings.simplefilter("ignore", TailWarning)  # the paper's M = 16 under CVaR(0.9)
             adaptive = run_belief_episode(setup, estimate=True, seed=seed)
         fixed = run_belief_episode(setup, estimate=False, seed=seed)
         assert adaptive.belief_mean is not None
