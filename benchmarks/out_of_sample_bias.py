@@ -28,7 +28,7 @@ from scipy.stats import norm
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the problem lives in the tests
 
-from tests.test_out_of_sample import SPREAD, WALL, _solves, _tail  # noqa: E402
+from tests.test_out_of_sample import SPREAD, WALL, _solves, _tail
 
 LEVEL = 0.9
 

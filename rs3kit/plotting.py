@@ -13,8 +13,10 @@ from rs3kit.sim import Trajectory
 
 __all__ = [
     "plot_belief",
+    "plot_belief_spread",
     "plot_cost_histogram",
     "plot_risk_fans",
+    "plot_risk_front",
     "plot_risk_measures",
     "plot_risk_violations",
     "plot_success",
@@ -714,6 +716,134 @@ def plot_risk_violations(
         axis.set_xticks(positions, list(methods), rotation=45, fontsize=8)
         axis.set_title(name, fontsize=9, pad=14)
     axes[0].set_ylabel("worst value per episode")
+    if title:
+        figure.suptitle(title, fontsize=10)
+    figure.tight_layout()
+    target = Path(path)
+    figure.savefig(target, dpi=110)
+    plt.close(figure)
+    return target
+
+
+def plot_risk_front(
+    points: Sequence[dict[str, object]],
+    path: str | Path,
+    *,
+    title: str | None = None,
+) -> Path:
+    """Violation rate against mean cost, one line per family, with bootstrap intervals.
+
+    Parameters
+    ----------
+    points : sequence of dict
+        One per setting: ``family`` (``"risk-neutral"`` or ``"RS3"``),
+        ``label``, ``mean``, ``violation_rate`` and their intervals
+        ``mean_ci`` and ``violation_rate_ci`` (``[low, high]``).
+    path : str or pathlib.Path
+        The PNG to write.
+    title : str, optional
+        The figure's title.
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+    """
+    plt = _pyplot()
+    figure, axis = plt.subplots(figsize=(7.0, 4.6))
+    for family, colour in (("risk-neutral", "C0"), ("RS3", "C3")):
+        chosen = [p for p in points if p["family"] == family]
+        if not chosen:
+            continue
+        chosen.sort(key=lambda p: float(p["mean"]))  # type: ignore[arg-type]
+        x = np.array([float(p["mean"]) for p in chosen])  # type: ignore[arg-type]
+        y = np.array([float(p["violation_rate"]) for p in chosen])  # type: ignore[arg-type]
+        x_ci = np.array([p["mean_ci"] for p in chosen], dtype=float)
+        y_ci = np.array([p["violation_rate_ci"] for p in chosen], dtype=float)
+        axis.errorbar(
+            x,
+            y,
+            xerr=np.abs(x_ci.T - x),
+            yerr=np.abs(y_ci.T - y),
+            fmt="o-",
+            color=colour,
+            ms=4,
+            lw=1,
+            capsize=2,
+            label=family,
+        )
+        for point, xi, yi in zip(chosen, x, y, strict=True):
+            axis.annotate(
+                str(point["label"]), (xi, yi), xytext=(3, 3), textcoords="offset points", fontsize=6
+            )
+    axis.set_xlabel("mean episode cost (90 % bootstrap interval)")
+    axis.set_ylabel("violation rate (episodes)")
+    axis.legend(fontsize=8)
+    axis.grid(alpha=0.3)
+    if title:
+        axis.set_title(title, fontsize=10)
+    figure.tight_layout()
+    target = Path(path)
+    figure.savefig(target, dpi=110)
+    plt.close(figure)
+    return target
+
+
+def plot_belief_spread(
+    spreads: Sequence[ArrayLike],
+    methods: Sequence[str],
+    path: str | Path,
+    *,
+    names: Sequence[str],
+    prior: ArrayLike,
+    dt: float,
+    title: str | None = None,
+) -> Path:
+    """The belief's spread over each uncertain parameter through the episodes.
+
+    Parameters
+    ----------
+    spreads : sequence of array_like of shape (E, K + 1, n_estimated)
+        One array per method: the belief's standard deviation of each
+        estimated parameter at every step of every episode.
+    methods : sequence of str
+        The methods' names.
+    path : str or pathlib.Path
+        The PNG to write.
+    names : sequence of str
+        The parameters' names ``(n_estimated,)``.
+    prior : array_like of shape (n_estimated,)
+        The prior's standard deviations (a dashed line).
+    dt : float
+        The time step, for the time axis.
+    title : str, optional
+        The figure's title.
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+    """
+    plt = _pyplot()
+    arrays = [np.asarray(s, dtype=float) for s in spreads]
+    prior_std = np.asarray(prior, dtype=float)
+    count = len(names)
+    figure, axes = plt.subplots(1, count, figsize=(3.6 * count + 0.6, 3.4), squeeze=False)
+    for c, (axis, name) in enumerate(zip(axes[0], names, strict=True)):
+        for m, (values, method) in enumerate(zip(arrays, methods, strict=True)):
+            if values.size == 0:
+                continue
+            column = values[:, :, c]
+            time = dt * np.arange(column.shape[1])
+            low, median, high = np.percentile(column, [10, 50, 90], axis=0)
+            axis.fill_between(time, low, high, color=f"C{m}", alpha=0.2, lw=0)
+            axis.plot(time, median, color=f"C{m}", lw=1.2, label=f"{method} (median, 10-90 %)")
+        axis.axhline(prior_std[c], color="0.4", ls="--", lw=1, label="prior")
+        axis.set_yscale("log")
+        axis.set_xlabel("time (s)")
+        axis.set_title(name, fontsize=9)
+    axes[0][0].set_ylabel("belief standard deviation")
+    axes[0][0].legend(fontsize=7)
     if title:
         figure.suptitle(title, fontsize=10)
     figure.tight_layout()

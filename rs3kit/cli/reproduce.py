@@ -100,6 +100,13 @@ def add_parsers(commands: argparse._SubParsersAction) -> None:
         "output (belief) first",
     )
     reproduce.add_argument(
+        "--front",
+        action="store_true",
+        help="risk TASK: sweep the risk-neutral family (MPPI over five soft penalty weights) "
+        "and RS3 (over gamma and the constraint level) on the same episodes; write "
+        "front.json and front.png (OUT/risk/TASK)",
+    )
+    reproduce.add_argument(
         "--sdpg",
         nargs="?",
         const="",
@@ -208,7 +215,10 @@ def reproduce(args: argparse.Namespace) -> int:
     if args.experiment == "belief":
         return _belief(args)
     if args.experiment == "risk" and args.name is not None:
-        return _risk_tasks(args)
+        return _risk_front(args) if args.front else _risk_tasks(args)
+    if args.front:
+        message = "--front needs a risk task: rs3kit reproduce risk TASK --front"
+        raise UsageError(message)
     return _sweep(args)
 
 
@@ -224,7 +234,7 @@ def _risk_tasks(args: argparse.Namespace) -> int:
         task_settings,
         worst_constraints,
     )
-    from rs3kit.plotting import plot_risk_fans, plot_risk_violations
+    from rs3kit.plotting import plot_belief_spread, plot_risk_fans, plot_risk_violations
 
     names = list(RISK_TASKS) if args.name == "all" else [args.name]
     episodes = args.episodes or (40 if args.quick else 200)
@@ -235,7 +245,7 @@ def _risk_tasks(args: argparse.Namespace) -> int:
         folder = root / name
         claim(
             folder,
-            ("results.json", "fans.png", "violations.png"),
+            ("results.json", "fans.png", "violations.png", "belief.png"),
             what=f"reproduce risk {name}",
             overwrite=args.overwrite,
         )
@@ -298,6 +308,18 @@ def _risk_tasks(args: argparse.Namespace) -> int:
             names=task.cost().constraint_names,
             title=f"{name}: the worst value of each constraint in each episode (above 0: violated)",
         )
+        believed = [(m, r) for m, r in zip(RISK_METHODS, results, strict=True) if r.belief_std.size]
+        if believed:
+            uncertain = list(task.uncertain())
+            plot_belief_spread(
+                [r.belief_std for _, r in believed],
+                [m for m, _ in believed],
+                folder / "belief.png",
+                names=[model.parameter_names[i] for i in uncertain],
+                prior=[task.parameter_std[i] for i in uncertain],
+                dt=model.dt,
+                title=f"{name}: the particle filter's spread over each uncertain parameter",
+            )
         document = {
             "task": task_settings(task),
             "episodes": episodes,
@@ -307,7 +329,104 @@ def _risk_tasks(args: argparse.Namespace) -> int:
         (folder / "results.json").write_text(json.dumps(document, indent=2))
     print(WARM_STEP_NOTE)
     shown = listing([f"{root / name}" for name in names], limit=2)
-    print(f"wrote {shown}: results.json, fans.png, violations.png, the episodes in episodes/")
+    print(
+        f"wrote {shown}: results.json, fans.png, violations.png, belief.png, "
+        "the episodes in episodes/"
+    )
+    return 0
+
+
+def _risk_front(args: argparse.Namespace) -> int:
+    """``reproduce risk TASK --front``: both families' settings on the same episodes."""
+    from rs3kit.experiments.risk_front import front_comparison, front_points
+    from rs3kit.experiments.risk_tasks import (
+        RISK_TASKS,
+        load_risk_result,
+        run_risk_method,
+        save_risk_result,
+        summarise_risk_result,
+        task_settings,
+    )
+    from rs3kit.plotting import plot_risk_front
+
+    names = list(RISK_TASKS) if args.name == "all" else [args.name]
+    episodes = args.episodes or (40 if args.quick else 200)
+    first = 1000 if args.seed is None else args.seed
+    root = args.out / "risk"
+    prepare(args.out)
+    for name in names:
+        folder = root / name
+        claim(
+            folder,
+            ("front.json", "front.png"),
+            what=f"reproduce risk {name} --front",
+            overwrite=args.overwrite,
+        )
+        if args.overwrite:
+            for stale in (folder / "front").glob("*.npz"):
+                stale.unlink()
+    print(
+        f"Pareto fronts: MPPI over the soft penalty's weight, RS3 over gamma and the "
+        f"constraint level, {plural(episodes, 'episode')} from seed {first}"
+    )
+    print(f"{'task':<10}{'point':<18}{'violate':>8}{'mean':>9}{'CVaR 0.9':>9}")
+    for name in names:
+        task = RISK_TASKS[name]
+        folder = root / name
+        rows = []
+        for point in front_points(task):
+            stored = folder / "front" / f"{point.label.replace(' ', '_')}.npz"
+            result = load_risk_result(stored, point.controller_task, episodes=episodes, seed=first)
+            if result is None:
+                result = run_risk_method(
+                    task,
+                    point.method,
+                    episodes=episodes,
+                    seed=first,
+                    workers=args.workers,
+                    progress=True,
+                    controller_task=point.controller_task,
+                    label=point.label,
+                )
+                save_risk_result(stored, result, point.controller_task, seed=first)
+            summary = summarise_risk_result(result)
+            summary.update(family=point.family, label=point.label)
+            summary["settings"] = {
+                "penalty_weight": point.controller_task.penalty_weight,
+                "gamma": point.controller_task.gamma,
+                "constraint_level": (
+                    point.controller_task.recommended_level if point.method == "RS3" else None
+                ),
+            }
+            rows.append(summary)
+            print(
+                f"{name:<10}{point.label:<18}{summary['violation_rate']:8.1%}"
+                f"{summary['mean']:9.1f}{summary['cvar']:9.1f}"
+            )
+        comparison = front_comparison(rows)
+        for row in comparison:
+            matched = row["neutral_rate"]
+            against = (
+                "no risk-neutral point at that cost"
+                if matched is None
+                else (f"risk-neutral front {matched:.1%} there")
+            )
+            print(f"  {row['label']}: {row['verdict']} ({against})")
+        plot_risk_front(
+            rows,
+            folder / "front.png",
+            title=f"{name}: violation rate against mean cost, {episodes} episodes per point",
+        )
+        document = {
+            "task": task_settings(task),
+            "episodes": episodes,
+            "seed": first,
+            "points": rows,
+            "comparison": comparison,
+        }
+        (folder / "front.json").write_text(json.dumps(document, indent=2))
+    shown = listing([f"{root / name}" for name in names], limit=2)
+    print(f"wrote {shown}: front.json, front.png, the episodes in front/")
     return 0
 
 

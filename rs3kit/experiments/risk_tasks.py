@@ -19,7 +19,8 @@ between two discs, under an uncertain mass and wind). :data:`RISK_METHODS` are
 six compositions of the same interfaces at an equal budget ``N x M x K x
 T`` (:func:`risk_controller`): RS3 with CVaR(0.9), the same with the risk
 constraint, the same with spline plans, the risk-neutral MPPI, CEM and
-iCEM. :func:`run_risk_task`
+iCEM, and RS3 and MPPI on a particle filter's belief over the uncertain
+parameters (:data:`BELIEF_METHODS`). :func:`run_risk_task`
 runs one on seeded episodes.
 """
 
@@ -37,11 +38,12 @@ from numpy.typing import NDArray
 from rs3kit._validation import check_positive_int
 from rs3kit.costs import ConstrainedCost, QuadraticCost, wrap_angle
 from rs3kit.dynamics.symbolic import SymbolicDynamics
+from rs3kit.estimation import FullStateMeasurement, ParticleFilter, gaussian_prior
 from rs3kit.mpc import RS3Config, RS3Controller
 from rs3kit.policies import OpenLoopPolicy, SplinePolicy
 from rs3kit.risk import CVaR, Expectation, RiskConstraint
 from rs3kit.sampling import AdaptiveGaussian, ColoredGaussian, TruncatedGaussian
-from rs3kit.scenarios import ParameterScenarios
+from rs3kit.scenarios import BeliefScenarios, ParameterScenarios
 from rs3kit.search import ConstantSchedule
 from rs3kit.shape import Elite, Exponential
 from rs3kit.sim import episode_streams, simulate, smoothness
@@ -49,6 +51,7 @@ from rs3kit.sim.closed_loop import warm_step_time
 from rs3kit.systems import CartPole, PlanarQuadrotor, Unicycle
 
 __all__ = [
+    "BELIEF_METHODS",
     "RISK_METHODS",
     "RISK_TASKS",
     "RiskTask",
@@ -57,6 +60,8 @@ __all__ = [
     "load_risk_result",
     "plant_parameters",
     "risk_controller",
+    "risk_estimator",
+    "risk_sensor",
     "run_risk_method",
     "run_risk_task",
     "save_risk_result",
@@ -68,7 +73,21 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 
 #: The methods compared on every task, at an equal budget.
-RISK_METHODS: tuple[str, ...] = ("RS3", "RS3-C", "RS3-S", "MPPI", "CEM", "iCEM")
+RISK_METHODS: tuple[str, ...] = (
+    "RS3",
+    "RS3-P",
+    "RS3-C",
+    "RS3-S",
+    "MPPI",
+    "CEM",
+    "iCEM",
+    "RS3-A",
+    "MPPI-A",
+)
+
+#: The methods whose scenarios come from a particle filter's belief (the paper's adaptive
+#: RS3): the recommended ``RS3``, and ``RS3-A`` and ``MPPI-A``.
+BELIEF_METHODS: tuple[str, ...] = ("RS3", "RS3-A", "MPPI-A")
 
 _SYSTEMS = {"unicycle": Unicycle, "cartpole": CartPole, "quadrotor": PlanarQuadrotor}
 
@@ -126,6 +145,19 @@ class RiskTask:
         Whether RS3-C updates its multiplier across solves.
     beta : float
         iCEM's colored-noise exponent.
+    sensor_std : float
+        The belief methods' sensor: every state measured with this standard
+        deviation (their plant is measured, the others see the state).
+    n_particles : int
+        The belief methods' particle filter size.
+    gamma : float
+        The level of the CVaR that the RS3 methods minimise.
+    recommended_level : float
+        The level of the recommended ``RS3``'s :class:`~rs3kit.risk.RiskConstraint`.
+    recommended_scenarios : int
+        The recommended ``RS3``'s (and ``RS3-A``'s) ``M``: enough for two
+        scenarios in the CVaR's tail; ``N`` shrinks so that ``N M`` stays the
+        task's.
     """
 
     name: str
@@ -157,6 +189,11 @@ class RiskTask:
     constraint_penalty: float = 1e4
     constraint_adapt: bool = True
     beta: float = 2.0
+    sensor_std: float = 0.01
+    n_particles: int = 300
+    gamma: float = 0.9
+    recommended_level: float = 0.9
+    recommended_scenarios: int = 20
 
     def model(self) -> SymbolicDynamics:
         """The task's model (the controller's; the plant's parameters differ).
@@ -167,6 +204,16 @@ class RiskTask:
             A new model of the task's system.
         """
         return _SYSTEMS[self.system]()
+
+    def uncertain(self) -> tuple[int, ...]:
+        """The indices of the parameters with a spread in the prior (those a filter learns).
+
+        Returns
+        -------
+        tuple of int
+            Indices into the model's parameter vector.
+        """
+        return tuple(i for i, std in enumerate(self.parameter_std) if std > 0)
 
     def cost(self) -> ConstrainedCost:
         """The task's cost: the quadratic one plus the declared, penalised constraints.
@@ -312,16 +359,29 @@ def equal_budget_start(n_samples: int, n_iterations: int, decay: float, floor: i
 def risk_controller(task: RiskTask, method: str) -> RS3Controller:
     """A task's controller for one method, every one at the same ``N x M x K x T``.
 
-    ``RS3``: CVaR(0.9) of the scenario costs, the exponential shape and a
-    truncated Gaussian inside the bounds (RS3's natural-gradient step).
-    ``RS3-C``: the same with the task's :class:`~rs3kit.risk.RiskConstraint`.
-    ``RS3-S``: RS3 with a cubic :class:`~rs3kit.policies.SplinePolicy`
+    ``RS3`` is the recommended risk-sensitive configuration (see the getting
+    started guide): CVaR(0.9) of the scenario costs over ``M = 20`` scenarios
+    (``task.recommended_scenarios``, ``N`` reduced to keep ``N M``) drawn from
+    a particle filter's belief over the state and the uncertain parameters
+    (:func:`risk_estimator`, :class:`~rs3kit.scenarios.BeliefScenarios`), a
+    :class:`~rs3kit.risk.RiskConstraint` at level 0.9
+    (``task.recommended_level``) on the declared constraints, the plan's risk
+    and the constraint's ``h`` measured on 64 fresh scenarios.
+    ``RS3-P``: the paper's RS3 on the prior: CVaR(0.9) of the costs over the
+    task's ``M`` scenarios drawn from the parameters' prior, the exponential
+    shape and a truncated Gaussian inside the bounds (RS3's natural-gradient
+    step).
+    ``RS3-C``: RS3-P with the task's :class:`~rs3kit.risk.RiskConstraint`.
+    ``RS3-S``: RS3-P with a cubic :class:`~rs3kit.policies.SplinePolicy`
     through ``max(4, T // 4)`` knots per control (the truncated Gaussian
     over the knot values).
     ``MPPI``: the mean instead of the CVaR (the risk-neutral baseline).
     ``CEM``: the mean, the hard elite fraction 0.1 and the moment refit of
     an :class:`~rs3kit.sampling.AdaptiveGaussian` (variances reset at every
-    shift, samples clipped by the rollout). ``iCEM``: CEM with the
+    shift, samples clipped by the rollout). ``RS3-A``: the recommended RS3
+    without its constraint (the paper's adaptive RS3, whose hedge shrinks as
+    the belief narrows); ``MPPI-A``: MPPI on the same belief, at the task's
+    ``N x M``. ``iCEM``: CEM with the
     :class:`~rs3kit.sampling.ColoredGaussian` (``beta`` of the task), a
     decaying sample count (``gamma = 1.25``, starting where the counts add
     up to the same budget, floored at twice the elites of ``N``), 30 % of the
@@ -332,8 +392,8 @@ def risk_controller(task: RiskTask, method: str) -> RS3Controller:
     ----------
     task : RiskTask
         The task.
-    method : {"RS3", "RS3-C", "RS3-S", "MPPI", "CEM", "iCEM"}
-        The composition.
+    method : str
+        One of :data:`RISK_METHODS`.
 
     Returns
     -------
@@ -363,7 +423,14 @@ def risk_controller(task: RiskTask, method: str) -> RS3Controller:
     )
     cost = task.cost()
     policy = OpenLoopPolicy(model.nx, model.nu, horizon)
-    if method in ("RS3", "RS3-C", "RS3-S", "MPPI"):
+    if method in BELIEF_METHODS:
+        scenarios = BeliefScenarios(risk_estimator(task), list(task.control_noise))
+    if method in ("RS3", "RS3-A"):
+        m = task.recommended_scenarios
+        config = replace(
+            config, n_scenarios=m, n_samples=max(2, task.n_samples * task.n_scenarios // m)
+        )
+    if method in ("RS3-P", "RS3-C", "RS3-S", "MPPI", *BELIEF_METHODS):
         blocks = horizon
         if method == "RS3-S":
             blocks = max(4, horizon // 4)
@@ -375,11 +442,10 @@ def risk_controller(task: RiskTask, method: str) -> RS3Controller:
             np.tile(model.control_upper, blocks),
         )
         constraint = None
-        if method == "RS3-C":
-            constraint = RiskConstraint(
-                task.constraint_level, task.constraint_penalty, adapt=task.constraint_adapt
-            )
-        risk = Expectation() if method == "MPPI" else CVaR(0.9)
+        if method in ("RS3", "RS3-C"):
+            level = task.recommended_level if method == "RS3" else task.constraint_level
+            constraint = RiskConstraint(level, task.constraint_penalty, adapt=task.constraint_adapt)
+        risk = Expectation() if method.startswith("MPPI") else CVaR(task.gamma)
         return RS3Controller(
             model,
             cost,
@@ -425,6 +491,75 @@ def risk_controller(task: RiskTask, method: str) -> RS3Controller:
     )
 
 
+def risk_estimator(task: RiskTask) -> ParticleFilter:
+    """The belief methods' particle filter: the state and the task's uncertain parameters.
+
+    The prior is the task's: the initial state (measured, with the sensor's
+    variance) and a Gaussian over each parameter with a spread (positive ones
+    kept at 5 % of their nominal value or more, as the plant's are). The
+    filter models the plant's control noise. A sensor this precise makes a
+    bootstrap filter degenerate (a few particles take the weight and lose
+    the state), so the filter's own sensor model is three times wider than
+    the plant's (:func:`risk_sensor`), and an artificial process noise (the
+    sensor's spread on the states, 2 % of the prior's on the parameters, per
+    step) keeps its particles apart.
+
+    Parameters
+    ----------
+    task : RiskTask
+        The task.
+
+    Returns
+    -------
+    ParticleFilter
+        ``task.n_particles`` particles over ``[x, phi]``.
+    """
+    model = task.model()
+    variance = task.sensor_std**2
+    nominal = model.nominal_parameters
+    estimated = task.uncertain()
+    names = [model.parameter_names[i] for i in estimated]
+    spread = {
+        name: (float(nominal[i]), float(task.parameter_std[i]) ** 2)
+        for name, i in zip(names, estimated, strict=True)
+    }
+    lower = {
+        name: 0.05 * float(nominal[i])
+        for name, i in zip(names, estimated, strict=True)
+        if name in model.positive_parameters
+    }
+    prior = gaussian_prior(
+        model, list(task.x0), [variance] * model.nx, spread, parameter_lower=lower
+    )
+    process = [variance] * model.nx + [
+        (0.02 * float(task.parameter_std[i])) ** 2 for i in estimated
+    ]
+    return ParticleFilter(
+        model,
+        FullStateMeasurement([9.0 * variance] * model.nx),
+        prior,
+        task.n_particles,
+        process_noise=process,
+        control_noise=list(task.control_noise),
+    )
+
+
+def risk_sensor(task: RiskTask) -> FullStateMeasurement:
+    """The belief methods' plant sensor: every state, with ``task.sensor_std``.
+
+    Parameters
+    ----------
+    task : RiskTask
+        The task.
+
+    Returns
+    -------
+    FullStateMeasurement
+        Variance ``sensor_std ** 2`` on each state.
+    """
+    return FullStateMeasurement([task.sensor_std**2] * task.model().nx)
+
+
 @dataclass(frozen=True)
 class RiskTaskResult:
     """Seeded episodes of a task with one method.
@@ -452,6 +587,9 @@ class RiskTaskResult:
         The episode seeds.
     states : ndarray of shape (E, K + 1, nx), optional
         Every episode's states, when recorded (``(0,)`` otherwise).
+    belief_std : ndarray of shape (E, K + 1, n_estimated), optional
+        For a belief method, the standard deviation of the belief over each
+        uncertain parameter at every step, when recorded (``(0,)`` otherwise).
     """
 
     task: str
@@ -463,6 +601,7 @@ class RiskTaskResult:
     step_time: FloatArray
     seeds: NDArray[np.int64] = field(repr=False)
     states: FloatArray = field(default_factory=lambda: np.zeros(0), repr=False)
+    belief_std: FloatArray = field(default_factory=lambda: np.zeros(0), repr=False)
 
     @property
     def violation_rate(self) -> float:
@@ -512,6 +651,7 @@ def run_risk_task(
     episodes: int = 20,
     seed: int = 5000,
     record: bool = False,
+    controller_task: RiskTask | None = None,
 ) -> RiskTaskResult:
     """Run a task with one method on seeded episodes.
 
@@ -519,14 +659,19 @@ def run_risk_task(
     ----------
     task : RiskTask
         The task.
-    method : {"RS3", "RS3-C", "RS3-S", "MPPI", "CEM", "iCEM"}, default "RS3"
-        The controller (see :func:`risk_controller`).
+    method : str, default "RS3"
+        One of :data:`RISK_METHODS` (see :func:`risk_controller`).
     episodes : int, default 20
         Episodes ``seed, seed + 1, ...``.
     seed : int, default 5000
         The first seed.
     record : bool, default False
         Keep every episode's states.
+    controller_task : RiskTask, optional
+        Build the controller from this task's settings instead (another soft
+        penalty weight, CVaR level or constraint level: a point of a front,
+        :mod:`rs3kit.experiments.risk_front`); the plant, the episode cost
+        and the violations stay ``task``'s.
 
     Returns
     -------
@@ -538,13 +683,24 @@ def run_risk_task(
     ValueError
         If ``method`` is unknown or ``episodes`` is not positive.
     """
-    controller = risk_controller(task, method)
+    controller = risk_controller(task if controller_task is None else controller_task, method)
     episodes = check_positive_int(episodes, "episodes")
-    cost = controller.cost
+    cost = task.cost()
     seeds = np.arange(seed, seed + episodes, dtype=np.int64)
-    costs, violated, succeeded, smooth, times, paths = [], [], [], [], [], []
+    costs, violated, succeeded, smooth, times, paths, spreads = [], [], [], [], [], [], []
+    belief = method in BELIEF_METHODS
     for s in seeds:
         plant_rng, controller_seed = episode_streams(int(s))
+        filtering: dict[str, object] = {}
+        if belief:
+            source: BeliefScenarios = controller.scenarios  # type: ignore[assignment]
+            estimator_seed, sensor_seed = np.random.SeedSequence(int(s)).spawn(5)[3:]
+            filtering = {
+                "estimator": source.estimator,
+                "estimator_rng": np.random.default_rng(estimator_seed),
+                "sensor": risk_sensor(task),
+                "sensor_rng": np.random.default_rng(sensor_seed),
+            }
         trajectory = simulate(
             controller.dynamics,
             controller,
@@ -555,7 +711,10 @@ def run_risk_task(
             control_noise=list(task.control_noise),
             params=plant_parameters(task, int(s)),
             seed=controller_seed,
+            **filtering,  # type: ignore[arg-type]
         )
+        if belief and trajectory.belief_std is not None:
+            spreads.append(trajectory.belief_std[:, controller.dynamics.nx :])
         times.append(warm_step_time(trajectory))
         costs.append(trajectory.total_cost)
         violated.append(cost.violated(trajectory.states))  # type: ignore[attr-defined]
@@ -573,15 +732,20 @@ def run_risk_task(
         step_time=np.array(times),
         seeds=seeds,
         states=np.stack(paths) if record else np.zeros(0),
+        belief_std=np.stack(spreads) if record and spreads else np.zeros(0),
     )
 
 
-def _episodes_chunk(task: RiskTask, method: str, episodes: int, seed: int) -> RiskTaskResult:
+def _episodes_chunk(
+    task: RiskTask, method: str, episodes: int, seed: int, controller_task: RiskTask | None
+) -> RiskTaskResult:
     """A pool worker's share: ``episodes`` from ``seed`` on one thread (workers share the cores)."""
     import os
 
     os.environ["RS3KIT_NUM_THREADS"] = "1"  # in the worker process only
-    return run_risk_task(task, method, episodes=episodes, seed=seed, record=True)
+    return run_risk_task(
+        task, method, episodes=episodes, seed=seed, record=True, controller_task=controller_task
+    )
 
 
 def run_risk_method(
@@ -592,6 +756,8 @@ def run_risk_method(
     seed: int,
     workers: int | None = None,
     progress: bool = False,
+    controller_task: RiskTask | None = None,
+    label: str | None = None,
 ) -> RiskTaskResult:
     """:func:`run_risk_task` with every episode's states, spread over processes.
 
@@ -612,6 +778,10 @@ def run_risk_method(
         Processes (the cores by default; 1 runs here).
     progress : bool, default False
         Print a progress bar to stderr.
+    controller_task : RiskTask, optional
+        The controller's settings, if not ``task``'s (see :func:`run_risk_task`).
+    label : str, optional
+        The progress bar's name (the method's by default).
 
     Returns
     -------
@@ -629,14 +799,26 @@ def run_risk_method(
     starts = list(range(seed, seed + episodes, size))
     chunks = [(s, min(size, seed + episodes - s)) for s in starts]
     parts: list[RiskTaskResult] = []
-    with Progress(episodes, f"{task.name} {method}", enabled=progress) as bar:
+    name = f"{task.name} {method if label is None else label}"
+    with Progress(episodes, name, enabled=progress) as bar:
         if workers == 1:
             for first, count in chunks:
-                parts.append(run_risk_task(task, method, episodes=count, seed=first, record=True))
+                part = run_risk_task(
+                    task,
+                    method,
+                    episodes=count,
+                    seed=first,
+                    record=True,
+                    controller_task=controller_task,
+                )
+                parts.append(part)
                 bar.update(count)
         else:
             with _process_pool(workers) as pool:
-                futures = [pool.submit(_episodes_chunk, task, method, c, f) for f, c in chunks]
+                futures = [
+                    pool.submit(_episodes_chunk, task, method, c, f, controller_task)
+                    for f, c in chunks
+                ]
                 for future, (_, count) in zip(futures, chunks, strict=True):
                     parts.append(future.result())
                     bar.update(count)
@@ -650,6 +832,7 @@ def run_risk_method(
         step_time=np.concatenate([p.step_time for p in parts]),
         seeds=np.concatenate([p.seeds for p in parts]),
         states=np.concatenate([p.states for p in parts]),
+        belief_std=np.concatenate([p.belief_std for p in parts]),
     )
 
 
@@ -784,6 +967,7 @@ def save_risk_result(
         step_time=result.step_time,
         seeds=result.seeds,
         states=result.states.astype(np.float32),
+        belief_std=result.belief_std.astype(np.float32),
     )
     partial.replace(target)
     return target
@@ -825,6 +1009,7 @@ def load_risk_result(
                 step_time=data["step_time"],
                 seeds=data["seeds"],
                 states=data["states"].astype(np.float64),
+                belief_std=data["belief_std"].astype(np.float64),
             )
     except (OSError, KeyError, ValueError):
         return None

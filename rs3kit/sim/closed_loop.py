@@ -245,6 +245,7 @@ def simulate(
     estimator_rng: np.random.Generator | None = None,
     sensor: MeasurementModel | None = None,
     noise_model: str = "clipped",
+    sensor_rng: np.random.Generator | None = None,
 ) -> Trajectory:
     """Run a controller on a plant for ``steps`` steps.
 
@@ -294,6 +295,10 @@ def simulate(
         applies ``clip(u) + w`` (a disturbance added to the bounded control,
         which may carry it past the bounds). The controller's scenario source
         should model the same (``ControlNoise(..., noise_model=...)``).
+    sensor_rng : numpy.random.Generator, optional
+        Draws the measurements instead of ``rng``, so that the plant's
+        control noise is the same sequence with and without a sensor (the
+        same episode for a controller with an estimator and one without).
 
     Returns
     -------
@@ -343,6 +348,9 @@ def simulate(
     check_cost_dimensions(cost, plant)
     if estimator_rng is not None:
         check_rng(estimator_rng, "estimator_rng")
+    if sensor_rng is not None:
+        check_rng(sensor_rng, "sensor_rng")
+    measuring = rng if sensor_rng is None else sensor_rng
     tracker = None if estimator is None else _Tracker(plant, estimator, estimator_rng, sensor)
     controller.reset(seed)
     states = np.empty((steps + 1, plant.nx))
@@ -351,7 +359,7 @@ def simulate(
     running = np.empty(steps)
     times = np.empty(steps)
     states[0] = state
-    estimate = state if tracker is None else tracker.start(state, rng)
+    estimate = state if tracker is None else tracker.start(state, measuring)
     for k in range(steps):
         answer = controller.act(estimate)
         if not (isinstance(answer, tuple) and len(answer) == 2):
@@ -379,7 +387,7 @@ def simulate(
         running[k] = float(cost.running(state, applied))
         state = plant.step(state, applied, true_params, clip=False)
         states[k + 1] = state
-        estimate = state if tracker is None else tracker.step(control, state, rng)
+        estimate = state if tracker is None else tracker.step(control, state, measuring)
     terminal = float(cost.terminal(state))
     return Trajectory(
         states=states,

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from rs3kit.experiments.risk_tasks import (
+    BELIEF_METHODS,
     RISK_METHODS,
     RISK_TASKS,
     equal_budget_start,
@@ -19,8 +20,9 @@ from rs3kit.experiments.risk_tasks import (
     summarise_risk_result,
 )
 from rs3kit.policies import OpenLoopPolicy, SplinePolicy
-from rs3kit.risk import CVaR, Expectation, RiskConstraint
+from rs3kit.risk import CVaR, Expectation
 from rs3kit.sampling import AdaptiveGaussian, ColoredGaussian, TruncatedGaussian
+from rs3kit.scenarios import BeliefScenarios
 from rs3kit.shape import Elite, Exponential
 
 FIELD = RISK_TASKS["field"]
@@ -79,24 +81,51 @@ def test_every_method_is_the_composition_it_names(name: str) -> None:
     for method in RISK_METHODS:
         controller = risk_controller(task, method)
         search = controller.config.search
-        budgets[method] = sum(search.sample_counts) * task.n_scenarios * task.horizon
+        m = controller.config.n_scenarios
+        budgets[method] = sum(search.sample_counts) * m * task.horizon
         kinds = (type(controller.risk), type(controller.shape), type(controller.distribution_))
-        if method in ("RS3", "RS3-C", "RS3-S"):
+        belief = isinstance(controller.scenarios, BeliefScenarios)
+        assert belief == (method in BELIEF_METHODS), method
+        assert m == (task.recommended_scenarios if method in ("RS3", "RS3-A") else task.n_scenarios)
+        if method in ("RS3", "RS3-P", "RS3-C", "RS3-S", "RS3-A"):
             assert kinds == (CVaR, Exponential, TruncatedGaussian)
-            assert (controller.constraint is not None) == (method == "RS3-C")
+            assert controller.risk.gamma == task.gamma
+            assert (controller.constraint is not None) == (method in ("RS3", "RS3-C"))
             policy = SplinePolicy if method == "RS3-S" else OpenLoopPolicy
             assert type(controller.policy) is policy
-        elif method == "MPPI":
+        elif method in ("MPPI", "MPPI-A"):
             assert kinds == (Expectation, Exponential, TruncatedGaussian)
         else:
             family = AdaptiveGaussian if method == "CEM" else ColoredGaussian
             assert kinds == (Expectation, Elite, family)
             assert search.update == "refit"
-    assert isinstance(risk_controller(task, "RS3-C").constraint, RiskConstraint)
-    # An equal budget N x M x K x T: iCEM's decaying counts add up to N K (to one sample).
-    reference = budgets["RS3"]
-    assert all(budget == reference for m, budget in budgets.items() if m != "iCEM")
+    assert risk_controller(task, "RS3-C").constraint.level == task.constraint_level
+    assert risk_controller(task, "RS3").constraint.level == task.recommended_level
+    # An equal budget N x M x K x T: iCEM's decaying counts add up to N K (to one
+    # sample), the recommended RS3's N M is the task's (to one candidate's M).
+    reference = budgets["MPPI"]
+    exact = [m for m in budgets if m not in ("iCEM", "RS3", "RS3-A")]
+    assert all(budgets[m] == reference for m in exact)
     assert abs(budgets["iCEM"] - reference) <= task.n_scenarios * task.horizon
+    for method in ("RS3", "RS3-A"):
+        n, m = (
+            getattr(risk_controller(task, method).config, k) for k in ("n_samples", "n_scenarios")
+        )
+        assert n * m <= task.n_samples * task.n_scenarios < (n + 1) * m, method
+
+
+def test_the_belief_methods_learn_the_parameters_and_see_the_same_plants() -> None:
+    quadrotor = RISK_TASKS["quadrotor"]
+    tiny = replace(quadrotor, steps=15, n_samples=32, n_scenarios=8, first_iterations=4)
+    result = run_risk_task(tiny, "MPPI-A", episodes=2, seed=31, record=True)
+    assert result.belief_std.shape == (2, tiny.steps + 1, len(tiny.uncertain()))
+    prior = np.asarray(tiny.parameter_std)[list(tiny.uncertain())]
+    np.testing.assert_allclose(result.belief_std[:, 0], np.tile(prior, (2, 1)), rtol=0.15)
+    assert (result.belief_std[:, -1] < 0.3 * prior).all()  # the mass and the wind, learned
+    plain = run_risk_task(tiny, "MPPI", episodes=2, seed=31, record=True)
+    assert plain.belief_std.shape == (0,)
+    # The same plant noise: measured or not, the first applied control differs by the plan only.
+    assert result.states.shape == plain.states.shape
 
 
 def test_equal_budget_start_matches_the_sum() -> None:
