@@ -169,54 +169,74 @@ def _disc_counts(method: str) -> tuple[int, int]:
 def _prose_claims() -> list[str]:
     """The phrases of the prose that quote the results, rendered from the results file."""
     s = _summary
-    fr, fc, fs, fm = (s("field", m) for m in ("RS3", "RS3-C", "RS3-S", "MPPI"))
-    tr, tc, ts, tm = (s("track", m) for m in ("RS3", "RS3-C", "RS3-S", "MPPI"))
-    qr, qc, qs, qm = (s("quadrotor", m) for m in ("RS3", "RS3-C", "RS3-S", "MPPI"))
+    methods = ("RS3", "RS3-P", "RS3-C", "RS3-S", "MPPI", "RS3-A", "MPPI-A")
+    frec, fp, fc, fs, fm, fa, fma = (s("field", m) for m in methods)
+    trec, tp, tc, ts, tm, ta, tma = (s("track", m) for m in methods)
+    qrec, qp, qc, qs, qm, qa, qma = (s("quadrotor", m) for m in methods)
     fcem, ficem, tcem, ticem = (
         s("field", "CEM"),
         s("field", "iCEM"),
         s("track", "CEM"),
         s("track", "iCEM"),
     )
-    worst = _detail("track", "RS3")
-    upper, lower = _disc_counts("RS3")
+    worst = _detail("track", "RS3-P")
+    worst_a = _detail("track", "RS3-A")
+    upper, lower = _disc_counts("RS3-P")
     mppi_upper, mppi_lower = _disc_counts("MPPI")
     episodes = RISK["tasks"][0]["episodes"]
+
+    def recommended(r: dict, m: dict, what: str) -> str:
+        return (
+            f"the recommended RS3 {what} in {_percent(r['violation_rate'])} of the episodes, "
+            f"MPPI in {_percent(m['violation_rate'])}, at a mean cost {_signed(r, m)} "
+            f"({r['mean']:.1f} against {m['mean']:.1f})"
+        )
+
+    def beliefs(a: dict, ma: dict) -> str:
+        return (
+            f"RS3-A in {_percent(a['violation_rate'])} at {a['mean']:.1f}, MPPI-A in "
+            f"{_percent(ma['violation_rate'])} at {ma['mean']:.1f}"
+        )
+
     return [
-        f"CVaR cuts the violations {_fewer(fm, fr)} at an equal mean cost",
-        f"MPPI breaks a disc in {_percent(fm['violation_rate'])} of the episodes, "
-        f"RS3 in {_percent(fr['violation_rate'])} ({_fewer(fm, fr)} fewer) at a mean cost "
-        f"{_more(fr, fm)} higher ({fr['mean']:.1f} against {fm['mean']:.1f}",
+        recommended(frec, fm, "breaks a disc"),
+        f"RS3-P in {_percent(fp['violation_rate'])} ({_fewer(fm, fp)} fewer than MPPI) at a "
+        f"mean cost {_signed(fp, fm)}",
         f"RS3-C in {_percent(fc['violation_rate'])} ({_fewer(fm, fc)} fewer) at "
-        f"{_more(fc, fm)} more",
+        f"{_signed(fc, fm)}",
         f"the lowest mean cost ({min(fcem['mean'], ficem['mean']):.0f})",
-        f"the risk constraint cuts the wall hits {_fewer(tm, tc)} at an equal mean cost",
-        f"MPPI touches a wall in {_percent(tm['violation_rate'])} of the episodes, "
-        f"RS3-C in {_percent(tc['violation_rate'])} at a mean cost {_more(tc, tm)} higher "
-        f"({tc['mean']:.1f} against {tm['mean']:.1f})",
-        f"RS3 alone touches a wall in {_percent(tr['violation_rate'])} ({_fewer(tm, tr)} "
-        f"fewer) but its mean is {_more(tr, tm)} higher",
-        f"one episode in {episodes} (seed {worst['worst_seed']}, a light pole) costs "
+        beliefs(fa, fma),
+        recommended(trec, tm, "touches a wall"),
+        f"RS3-C in {_percent(tc['violation_rate'])} at a mean cost {_signed(tc, tm)} "
+        f"({tc['mean']:.1f})",
+        f"RS3-P alone touches a wall in {_percent(tp['violation_rate'])} "
+        f"({_fewer(tm, tp)} fewer) but its mean is {_signed(tp, tm)}",
+        f"one episode in {episodes} (seed {worst['worst_seed']}) costs "
         f"{worst['worst_cost']:.0f}",
-        f"without it RS3's mean is {worst['mean_without_worst']:.1f} (its median "
+        f"without it RS3-P's mean is {worst['mean_without_worst']:.1f} (its median "
         f"{worst['median']:.1f}, MPPI's {_detail('track', 'MPPI')['median']:.1f})",
         f"{_percent(ts['violation_rate'])} wall hits and the lowest mean ({ts['mean']:.1f}), "
         f"with a heavier tail (CVaR {ts['cvar']:.1f})",
-        f"RS3 breaks one more often than MPPI ({_percent(qr['violation_rate'])} against "
+        beliefs(ta, tma),
+        f"RS3-A's costliest episode (seed {worst_a['worst_seed']}) costs "
+        f"{worst_a['worst_cost']:.0f}",
+        recommended(qrec, qm, "breaks a disc"),
+        f"RS3-P breaks one more often than MPPI ({_percent(qp['violation_rate'])} against "
         f"{_percent(qm['violation_rate'])})",
-        f"brings it back to MPPI's level ({_percent(qc['violation_rate'])})",
-        f"{upper} of its {round(qr['violation_rate'] * episodes)} violating episodes hit the "
+        f"RS3-C ({_percent(qc['violation_rate'])})",
+        f"{upper} of its {round(qp['violation_rate'] * episodes)} violating episodes hit the "
         "upper disc",
         f"lower-disc hits ({_percent(mppi_lower / episodes)} to {_percent(lower / episodes)} of "
         f"the episodes) for more upper-disc ones ({_percent(mppi_upper / episodes)} to "
         f"{_percent(upper / episodes)})",
+        beliefs(qa, qma),
         f"{ficem['smoothness']:.3f} against {fcem['smoothness']:.3f} on the field "
         f"({_fewer(fcem, ficem, 'smoothness')}, mean {_signed(ficem, fcem)})",
         f"{ticem['smoothness']:.3f} against {tcem['smoothness']:.3f} on the track "
         f"({_fewer(tcem, ticem, 'smoothness')}, mean {_signed(ticem, tcem)})",
-        f"RS3-S against RS3 {fs['smoothness']:.3f} against {fr['smoothness']:.3f} on the field "
-        f"({_fewer(fr, fs, 'smoothness')}, mean {_signed(fs, fr)})",
-        f"({qs['smoothness']:.3f} against {qr['smoothness']:.3f}",
+        f"RS3-S against RS3-P {fs['smoothness']:.3f} against {fp['smoothness']:.3f} on the "
+        f"field ({_fewer(fp, fs, 'smoothness')}, mean {_signed(fs, fp)})",
+        f"({qs['smoothness']:.3f} against {qp['smoothness']:.3f}",
     ]
 
 

@@ -365,8 +365,9 @@ def risk_controller(task: RiskTask, method: str) -> RS3Controller:
     a particle filter's belief over the state and the uncertain parameters
     (:func:`risk_estimator`, :class:`~rs3kit.scenarios.BeliefScenarios`), a
     :class:`~rs3kit.risk.RiskConstraint` at level 0.9
-    (``task.recommended_level``) on the declared constraints, the plan's risk
-    and the constraint's ``h`` measured on 64 fresh scenarios.
+    (``task.recommended_level``) with a fixed multiplier (``adapt=False``:
+    the quadratic penalty on its CVaR's excess) on the declared constraints,
+    the plan's risk measured on 64 fresh scenarios.
     ``RS3-P``: the paper's RS3 on the prior: CVaR(0.9) of the costs over the
     task's ``M`` scenarios drawn from the parameters' prior, the exponential
     shape and a truncated Gaussian inside the bounds (RS3's natural-gradient
@@ -442,9 +443,17 @@ def risk_controller(task: RiskTask, method: str) -> RS3Controller:
             np.tile(model.control_upper, blocks),
         )
         constraint = None
-        if method in ("RS3", "RS3-C"):
-            level = task.recommended_level if method == "RS3" else task.constraint_level
-            constraint = RiskConstraint(level, task.constraint_penalty, adapt=task.constraint_adapt)
+        if method == "RS3-C":
+            constraint = RiskConstraint(
+                task.constraint_level, task.constraint_penalty, adapt=task.constraint_adapt
+            )
+        elif method == "RS3":
+            # A fixed multiplier: where a constraint cannot hold (a cart already at
+            # the wall) an adapted one grows without bound (track, seed 1118: from
+            # 86 to 574 881 in 70 steps) and the search follows it into the wall.
+            constraint = RiskConstraint(
+                task.recommended_level, task.constraint_penalty, adapt=False
+            )
         risk = Expectation() if method.startswith("MPPI") else CVaR(task.gamma)
         return RS3Controller(
             model,

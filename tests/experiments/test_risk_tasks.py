@@ -100,7 +100,9 @@ def test_every_method_is_the_composition_it_names(name: str) -> None:
             assert kinds == (Expectation, Elite, family)
             assert search.update == "refit"
     assert risk_controller(task, "RS3-C").constraint.level == task.constraint_level
-    assert risk_controller(task, "RS3").constraint.level == task.recommended_level
+    recommended = risk_controller(task, "RS3").constraint
+    assert recommended.level == task.recommended_level
+    assert not recommended.adapt
     # An equal budget N x M x K x T: iCEM's decaying counts add up to N K (to one
     # sample), the recommended RS3's N M is the task's (to one candidate's M).
     reference = budgets["MPPI"]
