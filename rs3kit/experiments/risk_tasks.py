@@ -60,6 +60,7 @@ __all__ = [
     "load_risk_result",
     "plant_parameters",
     "risk_controller",
+    "recommended_scenarios",
     "risk_estimator",
     "risk_sensor",
     "run_risk_method",
@@ -155,9 +156,9 @@ class RiskTask:
     recommended_level : float
         The level of the recommended ``RS3``'s :class:`~rs3kit.risk.RiskConstraint`.
     recommended_scenarios : int
-        The recommended ``RS3``'s (and ``RS3-A``'s) ``M``: enough for two
-        scenarios in the CVaR's tail; ``N`` shrinks so that ``N M`` stays the
-        task's.
+        The recommended ``RS3``'s (and ``RS3-A``'s) ``M`` where the budget
+        allows (:func:`recommended_scenarios`): enough for two scenarios in
+        the CVaR's tail; ``N`` shrinks so that ``N M`` stays the task's.
     """
 
     name: str
@@ -356,12 +357,38 @@ def equal_budget_start(n_samples: int, n_iterations: int, decay: float, floor: i
     return min(range(1, budget + 1), key=lambda s: (abs(total(s) - budget), total(s) > budget))
 
 
+def recommended_scenarios(task: RiskTask) -> int:
+    """The recommended RS3's ``M``: up to ``task.recommended_scenarios``, leaving ``N >= 5 D``.
+
+    Two scenarios in CVaR(0.9)'s tail need ``M = 20``; but the search needs
+    candidates too: with fewer than five per dimension of the plan (``D = T
+    nu``) it ran the track's cart through the wall in 7 of 200 episodes (``N
+    = 102``, ``D = 40``), with five (``N = 204``, ``M = 10``) in none of them.
+    The budget ``N M`` is the task's.
+
+    Parameters
+    ----------
+    task : RiskTask
+        The task.
+
+    Returns
+    -------
+    int
+        ``min(recommended_scenarios, N M // (5 D))``, at least 1.
+    """
+    model = task.model()
+    dimension = task.horizon * model.nu
+    budget = task.n_samples * task.n_scenarios
+    return max(1, min(task.recommended_scenarios, budget // (5 * dimension)))
+
+
 def risk_controller(task: RiskTask, method: str) -> RS3Controller:
     """A task's controller for one method, every one at the same ``N x M x K x T``.
 
     ``RS3`` is the recommended risk-sensitive configuration (see the getting
     started guide): CVaR(0.9) of the scenario costs over ``M = 20`` scenarios
-    (``task.recommended_scenarios``, ``N`` reduced to keep ``N M``) drawn from
+    where the budget leaves five candidates per plan dimension, fewer where it
+    does not (:func:`recommended_scenarios`; ``N`` reduced to keep ``N M``), drawn from
     a particle filter's belief over the state and the uncertain parameters
     (:func:`risk_estimator`, :class:`~rs3kit.scenarios.BeliefScenarios`), a
     :class:`~rs3kit.risk.RiskConstraint` at level 0.9
@@ -427,7 +454,7 @@ def risk_controller(task: RiskTask, method: str) -> RS3Controller:
     if method in BELIEF_METHODS:
         scenarios = BeliefScenarios(risk_estimator(task), list(task.control_noise))
     if method in ("RS3", "RS3-A"):
-        m = task.recommended_scenarios
+        m = recommended_scenarios(task)
         config = replace(
             config, n_scenarios=m, n_samples=max(2, task.n_samples * task.n_scenarios // m)
         )

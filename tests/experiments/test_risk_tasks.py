@@ -13,6 +13,7 @@ from rs3kit.experiments.risk_tasks import (
     equal_budget_start,
     load_risk_result,
     plant_parameters,
+    recommended_scenarios,
     risk_controller,
     run_risk_method,
     run_risk_task,
@@ -86,7 +87,8 @@ def test_every_method_is_the_composition_it_names(name: str) -> None:
         kinds = (type(controller.risk), type(controller.shape), type(controller.distribution_))
         belief = isinstance(controller.scenarios, BeliefScenarios)
         assert belief == (method in BELIEF_METHODS), method
-        assert m == (task.recommended_scenarios if method in ("RS3", "RS3-A") else task.n_scenarios)
+        expected = recommended_scenarios(task) if method in ("RS3", "RS3-A") else task.n_scenarios
+        assert m == expected, method
         if method in ("RS3", "RS3-P", "RS3-C", "RS3-S", "RS3-A"):
             assert kinds == (CVaR, Exponential, TruncatedGaussian)
             assert controller.risk.gamma == task.gamma
@@ -114,6 +116,18 @@ def test_every_method_is_the_composition_it_names(name: str) -> None:
             getattr(risk_controller(task, method).config, k) for k in ("n_samples", "n_scenarios")
         )
         assert n * m <= task.n_samples * task.n_scenarios < (n + 1) * m, method
+
+
+def test_the_recommended_scenarios_leave_five_candidates_per_plan_dimension() -> None:
+    assert [recommended_scenarios(RISK_TASKS[n]) for n in ("field", "track", "quadrotor")] == [
+        20,
+        10,
+        20,
+    ]
+    for task in RISK_TASKS.values():
+        m = recommended_scenarios(task)
+        n = task.n_samples * task.n_scenarios // m
+        assert n >= 5 * task.horizon * task.model().nu
 
 
 def test_the_belief_methods_learn_the_parameters_and_see_the_same_plants() -> None:
