@@ -146,6 +146,7 @@ class SymbolicDynamics(Dynamics):
             raise ValueError(message)
         self._step_kernel: Any = None
         self._jacobian_function: Any = None
+        self._jacobian_maps: dict[int, Any] = {}
 
     def _indices(self, indices: Sequence[int], name: str) -> tuple[int, ...]:
         """Validate distinct state indices.
@@ -295,7 +296,9 @@ class SymbolicDynamics(Dynamics):
                 "jacobians", [xs, us, ps], [ca.jacobian(step, xs), ca.jacobian(step, us)]
             )
         size = x.shape[0]
-        mapped = self._jacobian_function.map(size)
+        mapped = self._jacobian_maps.get(size)
+        if mapped is None:  # one map per batch size (a solve's is the horizon): built once
+            mapped = self._jacobian_maps[size] = self._jacobian_function.map(size)
         a, b = mapped(x.T, u.T, params.T)  # (nx, nx B) and (nx, nu B), one block per row
         a_rows = np.array(a).reshape(self.nx, size, self.nx).transpose(1, 0, 2)
         b_rows = np.array(b).reshape(self.nx, size, self.nu).transpose(1, 0, 2)
