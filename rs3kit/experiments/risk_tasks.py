@@ -363,7 +363,8 @@ def recommended_scenarios(task: RiskTask) -> int:
     Two scenarios in CVaR(0.9)'s tail need ``M = 20``; but the search needs
     candidates too: with fewer than five per dimension of the plan (``D = T
     nu``) it ran the track's cart through the wall in 7 of 200 episodes (``N
-    = 102``, ``D = 40``), with five (``N = 204``, ``M = 10``) in none of them.
+    = 102``, ``D = 40``); with five (``N = 204``, ``M = 10``) those seven
+    kept off it (others did not: the track's tail is open work).
     The budget ``N M`` is the task's.
 
     Parameters
