@@ -29,6 +29,7 @@ from rs3kit.experiments.risk_tasks import RISK_TASKS
 
 if TYPE_CHECKING:
     from rs3kit.experiments.report import RiskDifference
+    from rs3kit.experiments.risk_tasks import RiskTask, RiskTaskResult
     from rs3kit.experiments.table1 import Table1Row
 
 BELIEF_NAMES = tuple(BELIEF_SETUPS)
@@ -222,20 +223,13 @@ def reproduce(args: argparse.Namespace) -> int:
     return _sweep(args)
 
 
-def _risk_tasks(args: argparse.Namespace) -> int:
-    """``reproduce risk TASK``: every method on every episode, resumable per method."""
-    from rs3kit.experiments.risk_tasks import (
-        RISK_METHODS,
-        RISK_TASKS,
-        load_risk_result,
-        run_risk_method,
-        save_risk_result,
-        summarise_risk_result,
-        task_settings,
-        worst_constraints,
-    )
-    from rs3kit.plotting import plot_belief_spread, plot_risk_fans, plot_risk_violations
+def _risk_folders(
+    args: argparse.Namespace, outputs: tuple[str, ...], stored: str, what: str
+) -> tuple[list[str], int, int, Path]:
+    """The tasks, episodes, first seed and root of ``reproduce risk``; their folders claimed.
 
+    With ``--overwrite`` the stored episodes (``TASK/<stored>/*.npz``) go too.
+    """
     names = list(RISK_TASKS) if args.name == "all" else [args.name]
     episodes = args.episodes or (40 if args.quick else 200)
     first = 1000 if args.seed is None else args.seed
@@ -243,15 +237,57 @@ def _risk_tasks(args: argparse.Namespace) -> int:
     prepare(args.out)
     for name in names:
         folder = root / name
-        claim(
-            folder,
-            ("results.json", "fans.png", "violations.png", "belief.png"),
-            what=f"reproduce risk {name}",
-            overwrite=args.overwrite,
-        )
+        claim(folder, outputs, what=f"reproduce risk {name}{what}", overwrite=args.overwrite)
         if args.overwrite:
-            for stale in (folder / "episodes").glob("*.npz"):
+            for stale in (folder / stored).glob("*.npz"):
                 stale.unlink()
+    return names, episodes, first, root
+
+
+def _stored_or_run(
+    args: argparse.Namespace,
+    stored: Path,
+    task: RiskTask,
+    method: str,
+    *,
+    episodes: int,
+    seed: int,
+    controller_task: RiskTask | None = None,
+    label: str | None = None,
+) -> RiskTaskResult:
+    """A method's stored episodes if they match the settings, else run (and store) them."""
+    from rs3kit.experiments.risk_tasks import load_risk_result, run_risk_method, save_risk_result
+
+    settings = task if controller_task is None else controller_task
+    result = load_risk_result(stored, settings, episodes=episodes, seed=seed)
+    if result is None:
+        result = run_risk_method(
+            task,
+            method,
+            episodes=episodes,
+            seed=seed,
+            workers=args.workers,
+            progress=True,
+            controller_task=controller_task,
+            label=label,
+        )
+        save_risk_result(stored, result, settings, seed=seed)
+    return result
+
+
+def _risk_tasks(args: argparse.Namespace) -> int:
+    """``reproduce risk TASK``: every method on every episode, resumable per method."""
+    from rs3kit.experiments.risk_tasks import (
+        RISK_METHODS,
+        RISK_TASKS,
+        summarise_risk_result,
+        task_settings,
+        worst_constraints,
+    )
+    from rs3kit.plotting import plot_belief_spread, plot_risk_fans, plot_risk_violations
+
+    outputs = ("results.json", "fans.png", "violations.png", "belief.png")
+    names, episodes, first, root = _risk_folders(args, outputs, "episodes", "")
     print(
         f"Tasks where risk matters: {', '.join(RISK_METHODS)} at an equal budget, "
         f"{plural(episodes, 'episode')} from seed {first}"
@@ -267,17 +303,7 @@ def _risk_tasks(args: argparse.Namespace) -> int:
         results, summaries = [], []
         for method in RISK_METHODS:
             stored = folder / "episodes" / f"{method}.npz"
-            result = load_risk_result(stored, task, episodes=episodes, seed=first)
-            if result is None:
-                result = run_risk_method(
-                    task,
-                    method,
-                    episodes=episodes,
-                    seed=first,
-                    workers=args.workers,
-                    progress=True,
-                )
-                save_risk_result(stored, result, task, seed=first)
+            result = _stored_or_run(args, stored, task, method, episodes=episodes, seed=first)
             summary = summarise_risk_result(result)
             results.append(result)
             summaries.append(summary)
@@ -341,33 +367,17 @@ def _risk_front(args: argparse.Namespace) -> int:
     from rs3kit.experiments.risk_front import front_comparison, front_points
     from rs3kit.experiments.risk_tasks import (
         RISK_TASKS,
-        load_risk_result,
-        run_risk_method,
-        save_risk_result,
         summarise_risk_result,
         task_settings,
     )
     from rs3kit.plotting import plot_risk_front
 
-    names = list(RISK_TASKS) if args.name == "all" else [args.name]
-    episodes = args.episodes or (40 if args.quick else 200)
-    first = 1000 if args.seed is None else args.seed
-    root = args.out / "risk"
-    prepare(args.out)
-    for name in names:
-        folder = root / name
-        claim(
-            folder,
-            ("front.json", "front.png"),
-            what=f"reproduce risk {name} --front",
-            overwrite=args.overwrite,
-        )
-        if args.overwrite:
-            for stale in (folder / "front").glob("*.npz"):
-                stale.unlink()
+    names, episodes, first, root = _risk_folders(
+        args, ("front.json", "front.png"), "front", " --front"
+    )
     print(
-        f"Pareto fronts: MPPI over the soft penalty's weight, RS3 over gamma and the "
-        f"constraint level, {plural(episodes, 'episode')} from seed {first}"
+        f"Pareto fronts on the belief: MPPI-A over the soft penalty's weight, RS3 over gamma "
+        f"and the constraint level, {plural(episodes, 'episode')} from seed {first}"
     )
     print(f"{'task':<10}{'point':<18}{'violate':>8}{'mean':>9}{'CVaR 0.9':>9}")
     for name in names:
@@ -376,19 +386,16 @@ def _risk_front(args: argparse.Namespace) -> int:
         rows = []
         for point in front_points(task):
             stored = folder / "front" / f"{point.label.replace(' ', '_')}.npz"
-            result = load_risk_result(stored, point.controller_task, episodes=episodes, seed=first)
-            if result is None:
-                result = run_risk_method(
-                    task,
-                    point.method,
-                    episodes=episodes,
-                    seed=first,
-                    workers=args.workers,
-                    progress=True,
-                    controller_task=point.controller_task,
-                    label=point.label,
-                )
-                save_risk_result(stored, result, point.controller_task, seed=first)
+            result = _stored_or_run(
+                args,
+                stored,
+                task,
+                point.method,
+                episodes=episodes,
+                seed=first,
+                controller_task=point.controller_task,
+                label=point.label,
+            )
             summary = summarise_risk_result(result)
             summary.update(family=point.family, label=point.label)
             summary["settings"] = {
