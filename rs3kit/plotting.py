@@ -26,6 +26,20 @@ __all__ = [
 ]
 
 
+
+def _save(
+    plt: object, figure: object, path: str | Path, rect: tuple[float, ...] | None = None
+) -> Path:
+    """Lay a figure out, write it as a 110 dpi PNG, close it; the path written."""
+    if rect is None:
+        figure.tight_layout()  # type: ignore[attr-defined]
+    else:
+        figure.tight_layout(rect=rect)  # type: ignore[attr-defined]
+    target = Path(path)
+    figure.savefig(target, dpi=110)  # type: ignore[attr-defined]
+    plt.close(figure)  # type: ignore[attr-defined]
+    return target
+
 def show_figures(name: str, *, folder: str | Path = "rs3kit-output/tutorials") -> list[Path]:
     """Show the open figures in a window, or save them where there is no display.
 
@@ -156,11 +170,7 @@ def plot_trajectories(
     axes[-1].set_xlabel("time [s]")
     if title:
         figure.suptitle(title)
-    figure.tight_layout()
-    target = Path(path)
-    figure.savefig(target, dpi=110)
-    plt.close(figure)
-    return target
+    return _save(plt, figure, path)
 
 
 def wrap_angle(angle: ArrayLike) -> np.ndarray:
@@ -308,11 +318,7 @@ def plot_success(
         f"(|theta| < {tolerance:g} rad in the last {hold} states)"
     )
     axis.set_title(f"{title}\n{count}" if title else count, fontsize="medium")
-    figure.tight_layout()
-    target = Path(path)
-    figure.savefig(target, dpi=110)
-    plt.close(figure)
-    return target
+    return _save(plt, figure, path)
 
 
 def plot_belief(
@@ -385,11 +391,7 @@ def plot_belief(
     axes[-1].set_xlabel("time [s]")
     if title:
         figure.suptitle(title, fontsize="medium")
-    figure.tight_layout()
-    target = Path(path)
-    figure.savefig(target, dpi=110)
-    plt.close(figure)
-    return target
+    return _save(plt, figure, path)
 
 
 def plot_cost_histogram(
@@ -449,11 +451,7 @@ def plot_cost_histogram(
     if title:
         axis.set_title(title, fontsize="medium")
     axis.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small")
-    figure.tight_layout()
-    target = Path(path)
-    figure.savefig(target, dpi=110)
-    plt.close(figure)
-    return target
+    return _save(plt, figure, path)
 
 
 def _tail_note(gamma: float, episodes: int) -> str:
@@ -546,11 +544,7 @@ def plot_risk_measures(path: str | Path, *, gamma: float = 0.9, seed: int = 0) -
         axis.set_title(name, fontsize=9)
         axis.legend(fontsize=7)
     axes[-1].set_xlabel("cost")
-    figure.tight_layout()
-    target = Path(path)
-    figure.savefig(target, dpi=110)
-    plt.close(figure)
-    return target
+    return _save(plt, figure, path)
 
 
 def plot_risk_fans(
@@ -655,11 +649,7 @@ def plot_risk_fans(
     axes[-1].set_xlabel(names[0] if discs else "time [s]")
     if title:
         figure.suptitle(title, fontsize=10)
-    figure.tight_layout(rect=(0.0, 0.0, 1.0, 0.98))
-    target = Path(path)
-    figure.savefig(target, dpi=110)
-    plt.close(figure)
-    return target
+    return _save(plt, figure, path, rect=(0.0, 0.0, 1.0, 0.98))
 
 
 def plot_risk_violations(
@@ -718,11 +708,7 @@ def plot_risk_violations(
     axes[0].set_ylabel("worst value per episode")
     if title:
         figure.suptitle(title, fontsize=10)
-    figure.tight_layout()
-    target = Path(path)
-    figure.savefig(target, dpi=110)
-    plt.close(figure)
-    return target
+    return _save(plt, figure, path)
 
 
 def plot_risk_front(
@@ -782,11 +768,7 @@ def plot_risk_front(
     axis.grid(alpha=0.3)
     if title:
         axis.set_title(title, fontsize=10)
-    figure.tight_layout()
-    target = Path(path)
-    figure.savefig(target, dpi=110)
-    plt.close(figure)
-    return target
+    return _save(plt, figure, path)
 
 
 def plot_belief_spread(
@@ -846,8 +828,4 @@ def plot_belief_spread(
     axes[0][0].legend(fontsize=7)
     if title:
         figure.suptitle(title, fontsize=10)
-    figure.tight_layout()
-    target = Path(path)
-    figure.savefig(target, dpi=110)
-    plt.close(figure)
-    return target
+    return _save(plt, figure, path)
